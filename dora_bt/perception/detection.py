@@ -43,7 +43,8 @@ class Detection2D:
         if not (self.x0 <= self.x1 and self.y0 <= self.y1):
             raise InvalidSpec("Detection2D", "box", self.box.tolist(), "x0 <= x1 and y0 <= y1")
         if self.mask is not None and (self.mask.ndim != 2 or self.mask.dtype != bool):
-            raise InvalidSpec("Detection2D", "mask", f"{self.mask.dtype} {self.mask.shape}", "an (H, W) bool array")
+            shape = f"{self.mask.dtype} {self.mask.shape}"
+            raise InvalidSpec("Detection2D", "mask", shape, "an (H, W) bool array")
 
     @property
     def box(self) -> np.ndarray:

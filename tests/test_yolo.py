@@ -5,6 +5,8 @@ Each network outputs a known table, so every decoded box and score is known exac
 
 from __future__ import annotations
 
+import re
+
 import cv2
 import numpy as np
 import pytest
@@ -124,9 +126,10 @@ def test_nms_merges_same_class_and_keeps_other_classes(names):
     assert len(onnx_detector(names, rows, nms_threshold=0.9).detect(frame(64, 64))) == 4
 
 
-def test_unknown_output_shape_names_the_model(names):
-    path = write_onnx_table(names.parent / "odd.onnx", INPUT, np.zeros((1, 7, 3)))
-    with pytest.raises(YoloModelError, match=r"odd\.onnx: output shape \(1, 7, 3\) is neither.*C=4"):
+@pytest.mark.parametrize("shape, says", [((1, 7, 3), "is neither"), ((1, 8, 9), "could be")])
+def test_unknown_or_ambiguous_output_shape_names_the_model(names, shape, says):
+    path = write_onnx_table(names.parent / "odd.onnx", INPUT, np.zeros(shape))
+    with pytest.raises(YoloModelError, match=rf"odd\.onnx: output shape {re.escape(str(shape))} {says} .*C=4"):
         YoloDetector.from_onnx(path, names, input_size=INPUT)
 
 

@@ -44,6 +44,9 @@ from ..errors import DoraError, InvalidSpec, UnknownName
 from ..interface import RGBDFrame
 from .detection import Detection2D
 
+LAYOUTS = ("darknet", "yolov5", "yolov8")
+"""Output layouts :func:`decode` reads (see the module docstring)."""
+
 LETTERBOX_PAD = 114
 """Grey level of the letterbox padding (YOLOv5/v8's)."""
 
@@ -76,8 +79,8 @@ class YoloDetector:
         score_threshold: float = 0.5,
         nms_threshold: float = 0.4,
     ):
-        if layout not in ("darknet", "yolov5", "yolov8"):
-            raise UnknownName("YOLO layout", layout, ("darknet", "yolov5", "yolov8"))
+        if layout not in LAYOUTS:
+            raise UnknownName("YOLO layout", layout, LAYOUTS)
         for k in keep:
             if k not in names:
                 raise UnknownName("YOLO class", k, names)
@@ -175,7 +178,7 @@ class YoloDetector:
         height, width = frame.rgb.shape[:2]
         resize = _letterbox if self.letterbox else _stretch
         image, scale, offset = resize(frame.rgb, self.input_size)
-        self._net.setInput(cv2.dnn.blobFromImage(image, 1.0 / 255.0))
+        self._net.setInput(cv2.dnn.blobFromImage(image, 1.0 / 255.0, swapRB=False))  # already RGB
         outputs = self._net.forward(self._net.getUnconnectedOutLayersNames())
         raw = np.concatenate(outputs) if self.layout == "darknet" else outputs[0]
         boxes, scores = decode(raw, self.layout, self.input_size)

@@ -1,0 +1,11 @@
+"""Contact control for door opening: numpy only (no mujoco, mink or cv2 here)."""
+
+from .adaptive import AdaptiveConfig as AdaptiveConfig
+from .adaptive import AdaptiveDoorController as AdaptiveDoorController
+from .adaptive import ControlError as ControlError
+from .adaptive import ControlOutput as ControlOutput
+from .filters import ButterworthLowPass as ButterworthLowPass
+from .filters import ForceTare as ForceTare
+from .filters import GraspMonitor as GraspMonitor
+from .filters import GraspState as GraspState
+from .filters import GraspStatus as GraspStatus

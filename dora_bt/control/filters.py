@@ -1,0 +1,188 @@
+"""Force/torque conditioning and grasp supervision for contact tasks (numpy only).
+
+* :class:`ButterworthLowPass` -- 2nd-order Butterworth low-pass, sample-time aware
+  (thesis 5.4.5: the raw F/T signal was too noisy for the door-opening law).
+* :class:`ForceTare` -- bias capture, averaged over the first few samples of a pull
+  (the pressed lever's spring alone puts about 8 N on the wrist sensor).
+* :class:`GraspMonitor` -- a settable force limit and lost-grasp detection, fed plain
+  numbers by the behaviour layer.
+
+All forces follow :class:`dora_bt.interface.Wrench`: the force the *environment
+applies to the hand*, in N, here expressed in the world frame.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InvalidSpec
+
+
+class ButterworthLowPass:
+    """2nd-order Butterworth low-pass filter on arrays of a fixed shape (per element).
+
+    Bilinear transform with the cutoff pre-warped, so the -3 dB point sits at
+    ``cutoff_hz`` for any sample time. With ``K = tan(pi f_c dt)``::
+
+        b = [K^2, 2 K^2, K^2] / n,   a = [1, 2 (K^2 - 1) / n, (1 - sqrt2 K + K^2) / n],
+        n = 1 + sqrt2 K + K^2.
+
+    The coefficients are recomputed whenever ``dt`` changes, so a jittery control
+    loop keeps its cutoff. The state starts at the first sample (no start-up step).
+    """
+
+    def __init__(self, cutoff_hz: float):
+        if not cutoff_hz > 0:
+            raise InvalidSpec("ButterworthLowPass", "cutoff_hz", cutoff_hz, "> 0")
+        self.cutoff_hz = float(cutoff_hz)
+        self._dt: float | None = None
+        self._b = self._a = (0.0, 0.0, 0.0)
+        self._z1: np.ndarray | None = None
+        self._z2: np.ndarray | None = None
+
+    def _design(self, dt: float) -> None:
+        if not 0 < self.cutoff_hz < 0.5 / dt:
+            raise InvalidSpec("ButterworthLowPass", "cutoff_hz", self.cutoff_hz, f"in (0, Nyquist={0.5 / dt:g} Hz)")
+        k = np.tan(np.pi * self.cutoff_hz * dt)
+        n = 1.0 + np.sqrt(2.0) * k + k * k
+        b0 = k * k / n
+        self._b = (b0, 2.0 * b0, b0)
+        self._a = (1.0, 2.0 * (k * k - 1.0) / n, (1.0 - np.sqrt(2.0) * k + k * k) / n)
+        self._dt = dt
+
+    def update(self, x: np.ndarray, dt: float) -> np.ndarray:
+        """Filter one sample ``x`` taken ``dt`` seconds after the previous one."""
+        if not dt > 0:
+            raise InvalidSpec("ButterworthLowPass", "dt", dt, "> 0 s")
+        x = np.asarray(x, dtype=float)
+        if dt != self._dt:
+            self._design(dt)
+        (b0, b1, b2), (_, a1, a2) = self._b, self._a
+        if self._z1 is None:
+            # Steady state of the transposed direct form II for a constant input x.
+            self._z1, self._z2 = (1.0 - b0) * x, (b2 - a2) * x
+        y = b0 * x + self._z1
+        self._z1 = b1 * x - a1 * y + self._z2
+        self._z2 = b2 * x - a2 * y
+        return y
+
+
+class ForceTare:
+    """Sensor bias captured as the mean of the first ``n_samples`` readings.
+
+    Feed it while the hand holds still at the start of a pull: whatever is on the
+    sensor then (gripper weight, the pressed lever's spring, the sensor's own offset)
+    is subtracted from every later reading. While capturing, the output is the
+    reading minus the running mean, i.e. about zero.
+    """
+
+    def __init__(self, n_samples: int = 10):
+        if n_samples < 1:
+            raise InvalidSpec("ForceTare", "n_samples", n_samples, ">= 1")
+        self.n_samples = int(n_samples)
+        self._sum: np.ndarray | None = None
+        self._count = 0
+
+    @property
+    def done(self) -> bool:
+        return self._count >= self.n_samples
+
+    @property
+    def bias(self) -> np.ndarray | None:
+        """The captured bias (same units and frame as the input), ``None`` until done."""
+        return self._sum / self._count if self.done else None
+
+    def update(self, force: np.ndarray) -> np.ndarray:
+        """Tared reading: ``force - bias``."""
+        force = np.asarray(force, dtype=float)
+        if not self.done:
+            self._sum = force.copy() if self._sum is None else self._sum + force
+            self._count += 1
+        return force - self._sum / self._count
+
+
+class GraspState(enum.Enum):
+    OK = "ok"
+    FORCE_LIMIT = "force_limit"
+    LOST_GRASP = "lost_grasp"
+
+
+@dataclass(frozen=True)
+class GraspStatus:
+    """What :class:`GraspMonitor` concluded at ``stamp`` (s); ``message`` says why."""
+
+    state: GraspState
+    stamp: float
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.state is GraspState.OK
+
+
+class GraspMonitor:
+    """Force limit and lost-grasp detection during a contact task.
+
+    A fault is reported once its condition has held for ``persist_s`` (so one noisy
+    sample does not abort a pull, while a real fault is reported well within 0.2 s),
+    and then latches: a grasp that was lost stays lost until a new monitor is made.
+
+    Conditions, checked every :meth:`update`:
+
+    * force limit: ``|force| > force_limit`` (N; feed the filtered, tared force);
+    * lost grasp: the fingers closed more than ``width_drop`` (m) below
+      ``grasp_width`` (the handle slipped out and the fingers collapsed), or the
+      hand-to-handle distance grew beyond ``max_slip`` (m).
+    """
+
+    def __init__(
+        self,
+        grasp_width: float,
+        *,
+        force_limit: float = 80.0,
+        width_drop: float = 0.004,
+        max_slip: float = 0.03,
+        persist_s: float = 0.05,
+    ):
+        for name, value in (("grasp_width", grasp_width), ("force_limit", force_limit),
+                            ("width_drop", width_drop), ("max_slip", max_slip)):
+            if not value > 0:
+                raise InvalidSpec("GraspMonitor", name, value, "> 0")
+        if not 0 <= persist_s < 0.2:
+            raise InvalidSpec("GraspMonitor", "persist_s", persist_s, "in [0, 0.2) s")
+        self.grasp_width = float(grasp_width)
+        self.force_limit = float(force_limit)
+        self.width_drop = float(width_drop)
+        self.max_slip = float(max_slip)
+        self.persist_s = float(persist_s)
+        self._since: dict[GraspState, float] = {}
+        self._latched: GraspStatus | None = None
+
+    def update(
+        self, stamp: float, force_world: np.ndarray, gripper_width: float, hand_to_handle: float | None = None
+    ) -> GraspStatus:
+        """Check one sample. ``hand_to_handle`` (m) is ``None`` where it is not known."""
+        if self._latched is not None:
+            return self._latched
+        force = float(np.linalg.norm(force_world))
+        conditions = {
+            GraspState.FORCE_LIMIT: (force > self.force_limit, f"|F|={force:.1f} N > limit {self.force_limit:.1f} N"),
+            GraspState.LOST_GRASP: (
+                gripper_width < self.grasp_width - self.width_drop
+                or (hand_to_handle is not None and hand_to_handle > self.max_slip),
+                f"gripper width {gripper_width * 1e3:.1f} mm (grasped at {self.grasp_width * 1e3:.1f} mm)"
+                + ("" if hand_to_handle is None else f", hand-to-handle {hand_to_handle * 1e3:.1f} mm"),
+            ),
+        }
+        for state, (active, message) in conditions.items():
+            if not active:
+                self._since.pop(state, None)
+                continue
+            since = self._since.setdefault(state, stamp)
+            if stamp - since >= self.persist_s - 1e-9:
+                self._latched = GraspStatus(state, stamp, message)
+                return self._latched
+        return GraspStatus(GraspState.OK, stamp)

@@ -100,11 +100,11 @@ def open_door(
     )
 
 
-def _assert_opened(run: DoorRun, config: AdaptiveConfig = AdaptiveConfig()):
+def _assert_opened(run: DoorRun):
     assert np.degrees(run.angle_est) >= 90.0
     assert abs(np.degrees(run.angle_true) - 90.0) < 4.0, np.degrees(run.angle_true)
     assert run.peak_force <= 60.0
-    assert abs(run.median_f_radial - config.f_radial_desired) <= 3.0
+    assert abs(run.median_f_radial - AdaptiveConfig().f_radial_desired) <= 3.0
 
 
 @pytest.mark.parametrize("push", [False, True], ids=["pull", "push"])
@@ -135,8 +135,9 @@ def test_hinge_offset_converges_and_door_opens(offset, push, hinge_on_right):
 def test_force_term_alone_reduces_hinge_error(offset):
     """Eq. (10) with the sign derived in adaptive.py (the thesis's sign diverges)."""
     run = open_door(AdaptiveConfig(gamma=0.5, kinematic_update=False), offset=offset)
-    print(f"force term only, offset {offset:+.1f} R: final/initial {run.hinge_error_final / run.hinge_error_initial:.2f}")
-    assert run.hinge_error_final < 0.9 * run.hinge_error_initial
+    ratio = run.hinge_error_final / run.hinge_error_initial
+    print(f"force term only, offset {offset:+.1f} R: final/initial hinge error {ratio:.2f}")
+    assert ratio < 0.9
 
 
 def test_force_feedback_keeps_the_force_down():

@@ -19,9 +19,14 @@ estimate be off by ``e = p0_est - p0`` (true radius R, true unit tangent t, radi
 To first order ``t_hat = t - (e.t / R) r``, so commanding ``v_des t_hat`` drives the
 hand *away* from the true hinge at ``v_des (e.t) / R`` when ``e.t > 0``; the rigid door
 stops it and pulls back, so ``F_r > 0``. The estimate must then move by ``-(e.t) t``,
-i.e. *against* ``v_curr``: ``p0_dot = -gamma/|r| (...) v_curr``. Eq. (10) as printed
-(``+``) moves it forwards and diverges; it holds only for the opposite force sign
-(force the hand applies to the door), under which eq. (9) would be positive feedback.
+i.e. *against* ``v_curr``: ``p0_dot = -gamma/|r| (...) v_curr``. An estimate beyond
+the true hinge along the door (radius too large) has ``e.t = |e| sin(angle) > 0`` once
+the door swings: the arm stretches the door, ``F_r > 0``. One short of the hinge
+commands too tight an arc (thesis 4.2.3): the arm pushes along the door, ``F_r < 0``,
+and the same law moves the estimate with ``v_curr``, towards the true hinge. Eq. (10)
+as printed (``+``) moves it the wrong way and diverges; it holds only for the opposite
+force sign (force the hand applies to the door), under which eq. (9) would be
+positive feedback.
 With this module's sign, eq. (9) is right as printed and eq. (10) flips.
 
 ``F_r_des > 0`` (default 2 N): the arm keeps a small pull *away* from the hinge (the
@@ -113,7 +118,8 @@ class AdaptiveConfig:
 
 @dataclass(frozen=True, eq=False)
 class ControlOutput:
-    """One tick of :class:`AdaptiveDoorController`. World frame, horizontal vectors (z = 0).
+    """One tick of :class:`AdaptiveDoorController`, world frame. The velocities and unit
+    vectors are horizontal (z = 0); ``p_hinge_est`` keeps the perception's height.
 
     ``v_ref`` (m/s) is the hand velocity to command; ``v_ref_no_feedback`` its tangent
     term alone (thesis Fig. 21). ``r_hat`` (hand -> hinge) and ``tangent`` (opening
@@ -228,9 +234,8 @@ class AdaptiveDoorController:
         r_hat, tangent, radius = self._radial(p)
         f_radial = float(r_hat @ force)
         df = f_radial - cfg.f_radial_desired
-        zero = np.zeros(3)
         if taring:
-            v_tan = v_ref = zero
+            v_tan = v_ref = np.zeros(3)
             self._chord_start = p
         else:
             self._t_moving += dt
@@ -240,7 +245,7 @@ class AdaptiveDoorController:
             v_ref = v_tan + v_fb * r_hat if cfg.force_feedback else v_tan
             # eq. (10)-(11), sign flipped (module docstring)
             self._p_hinge -= dt * cfg.gamma / radius * (cfg.k_f * df + cfg.k_I * self._integral) * self._v_curr
-            self._v_curr = v_ref
+            self._v_curr = v_ref.copy()
             if cfg.kinematic_update:
                 self._chord_update(p)
         x_start = self._p_start - _horizontal(self._p_hinge)

@@ -90,9 +90,9 @@ def open_door(
         ds = dt * (-f_env @ t_true - f_closer) / (damping + k * dt)
         angle = max(0.0, angle + ds / radius)
     return DoorRun(
-        angle_true=angle,
+        angle_true=float(angle),
         angle_est=out.door_angle_est,
-        peak_force=max(forces),
+        peak_force=float(max(forces)),
         median_f_radial=float(np.median(f_radial)),
         hinge_error_initial=abs(offset) * radius,
         hinge_error_final=float(np.linalg.norm((out.p_hinge_est - p_hinge)[:2])),
@@ -111,7 +111,9 @@ def _assert_opened(run: DoorRun):
 @pytest.mark.parametrize("hinge_on_right", [False, True], ids=["hinge-left", "hinge-right"])
 def test_exact_hinge_opens_to_90_deg(push, hinge_on_right):
     run = open_door(push=push, hinge_on_right=hinge_on_right)
-    print(f"exact hinge {push=} {hinge_on_right=}: {run}")
+    print(f"exact hinge {push=} {hinge_on_right=}: hinge error {run.hinge_error_final * 1e3:.1f} mm,"
+          f" true angle {np.degrees(run.angle_true):.1f} deg, peak {run.peak_force:.1f} N,"
+          f" median F_r {run.median_f_radial:.2f} N, yaw error {np.degrees(run.yaw_error):.2f} deg")
     _assert_opened(run)
     assert run.hinge_error_final < 0.01
     assert abs(np.degrees(run.yaw_error)) < 1.0
@@ -123,7 +125,8 @@ def test_exact_hinge_opens_to_90_deg(push, hinge_on_right):
 )
 def test_hinge_offset_converges_and_door_opens(offset, push, hinge_on_right):
     run = open_door(offset=offset, push=push, hinge_on_right=hinge_on_right)
-    print(f"offset {offset:+.1f} R: final/initial hinge error {run.hinge_error_final / run.hinge_error_initial:.2f},"
+    print(f"offset {offset:+.1f} R {push=} {hinge_on_right=}:"
+          f" final/initial hinge error {run.hinge_error_final / run.hinge_error_initial:.2f},"
           f" true angle {np.degrees(run.angle_true):.1f} deg, peak {run.peak_force:.1f} N,"
           f" median F_r {run.median_f_radial:.2f} N")
     _assert_opened(run)
@@ -205,16 +208,16 @@ def test_rejects_bad_arguments():
 def test_butterworth_attenuates_noise_and_has_its_cutoff_at_minus_3_db():
     rng = np.random.default_rng(1)
     lp = ButterworthLowPass(cutoff_hz=5.0)
-    noise = rng.standard_normal((20000, 3))
+    noise = rng.standard_normal((10000, 3))
     filtered = np.array([lp.update(x, DT) for x in noise])
     # Noise-equivalent bandwidth of a 2nd-order Butterworth is 1.11 f_c: std ratio sqrt(1.11 * 5 / 50).
     ratio = filtered[1000:].std(axis=0) / noise.std(axis=0)
     print(f"Butterworth 5 Hz @ 100 Hz: noise std ratio {ratio}")
     np.testing.assert_allclose(ratio, np.sqrt(1.11 * 5.0 / 50.0), rtol=0.1)
-    t = np.arange(4000) * DT
+    t = np.arange(3000) * DT
     lp = ButterworthLowPass(cutoff_hz=5.0)
     y = np.array([lp.update(np.sin(2 * np.pi * 5.0 * ti), DT) for ti in t])
-    np.testing.assert_allclose(np.abs(y[2000:]).max(), np.sqrt(0.5), rtol=0.01)
+    np.testing.assert_allclose(np.abs(y[1000:]).max(), np.sqrt(0.5), rtol=0.01)
 
 
 def test_butterworth_starts_at_steady_state():

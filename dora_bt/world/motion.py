@@ -1,0 +1,154 @@
+"""Motion: the differential-drive base controller and mink differential IK for the arm.
+
+The IK is mink's velocity QP: a FrameTask on the hand site, a PostureTask that keeps
+the arm near its home posture, ConfigurationLimit and the URDF velocity limits, solved
+with daqp at the control rate (100 Hz). Two modes:
+
+* arm only: every non-arm dof (base, door, lever, fingers) is frozen with a
+  DofFreezingTask passed as an equality constraint;
+* whole body: the base's planar dofs join in, with the differential drive's
+  no-sideways constraint ``-sin(yaw) vx + cos(yaw) vy = 0`` as a second equality
+  (:class:`NoSidewaysTask`), and CollisionAvoidanceLimit keeps the arm off the door.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import mink
+import mujoco
+from mink.constants import dof_width
+
+from .robot import (
+    ARM_JOINTS,
+    BASE_JOINTS,
+    HAND_SITE,
+    MAX_BASE_ACCEL,
+    MAX_BASE_SPEED,
+    MAX_BASE_YAW_ACCEL,
+    MAX_BASE_YAW_RATE,
+    ur10_limits,
+)
+
+
+def _dofs(model: mujoco.MjModel, joints) -> list[int]:
+    out = []
+    for name in joints:
+        jid = model.joint(name).id
+        adr = model.jnt_dofadr[jid]
+        out.extend(range(adr, adr + dof_width(model.jnt_type[jid])))
+    return out
+
+
+class NoSidewaysTask(mink.Task):
+    """Equality ``n_lat . (vx, vy) = 0``: the base moves only along its heading."""
+
+    def __init__(self, model: mujoco.MjModel):
+        super().__init__(cost=np.ones(1), gain=1.0)
+        self._x, self._y = _dofs(model, BASE_JOINTS[:2])
+        self._yaw_qpos = model.jnt_qposadr[model.joint(BASE_JOINTS[2]).id]
+        self._nv = model.nv
+
+    def compute_error(self, configuration: mink.Configuration) -> np.ndarray:
+        return np.zeros(1)
+
+    def compute_jacobian(self, configuration: mink.Configuration) -> np.ndarray:
+        yaw = configuration.q[self._yaw_qpos]
+        jac = np.zeros((1, self._nv))
+        jac[0, self._x], jac[0, self._y] = -np.sin(yaw), np.cos(yaw)
+        return jac
+
+
+class ArmIK:
+    """Differential IK for the hand, arm-only or whole-body (see module docstring)."""
+
+    def __init__(self, model: mujoco.MjModel, door_geoms: list[str] = (), arm_geoms: list[str] = ()):
+        self.model = model
+        self.configuration = mink.Configuration(model)
+        self.hand_task = mink.FrameTask(HAND_SITE, "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-2)
+        self.posture_task = mink.PostureTask(model, cost=1e-2)
+        limits = ur10_limits()
+        velocities = dict(zip(ARM_JOINTS, limits.velocity))
+        velocities.update({BASE_JOINTS[0]: MAX_BASE_SPEED, BASE_JOINTS[1]: MAX_BASE_SPEED, BASE_JOINTS[2]: MAX_BASE_YAW_RATE})
+        self.limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, velocities)]
+        self.collision_limit = None
+        if door_geoms and arm_geoms:
+            self.collision_limit = mink.CollisionAvoidanceLimit(
+                model,
+                geom_pairs=[(list(arm_geoms), list(door_geoms))],
+                minimum_distance_from_collisions=0.02,
+                collision_detection_distance=0.15,
+            )
+        arm = set(_dofs(model, ARM_JOINTS))
+        base = set(_dofs(model, BASE_JOINTS))
+        self.arm_dofs = sorted(arm)
+        self.base_dofs = sorted(base)
+        self.arm_qpos = np.array([model.jnt_qposadr[model.joint(n).id] for n in ARM_JOINTS])
+        self._freeze_arm_only = mink.DofFreezingTask(model, sorted(set(range(model.nv)) - arm))
+        self._freeze_whole_body = mink.DofFreezingTask(model, sorted(set(range(model.nv)) - arm - base))
+        self._no_sideways = NoSidewaysTask(model)
+        # Passive joints can sit a hair outside their range; ConfigurationLimit would make
+        # the QP infeasible, so clip them before each solve.
+        scalar = np.isin(model.jnt_type, (mujoco.mjtJoint.mjJNT_HINGE.value, mujoco.mjtJoint.mjJNT_SLIDE.value))
+        clipped = np.nonzero(scalar & model.jnt_limited.astype(bool))[0]
+        self._clip_qpos = model.jnt_qposadr[clipped]
+        self._clip_lo = model.jnt_range[clipped, 0] + 1e-6
+        self._clip_hi = model.jnt_range[clipped, 1] - 1e-6
+
+    def set_posture(self, q: np.ndarray) -> None:
+        self.posture_task.set_target(q)
+
+    def solve(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool) -> np.ndarray:
+        """Joint velocity (nv,) that moves the hand towards ``T_world_hand`` over ``dt`` s."""
+        q = self._clip(q)
+        self.configuration.update(q)
+        self.hand_task.set_target(mink.SE3.from_matrix(T_world_hand))
+        constraints = [self._freeze_whole_body, self._no_sideways] if whole_body else [self._freeze_arm_only]
+        limits = list(self.limits)
+        if whole_body and self.collision_limit is not None:
+            limits.append(self.collision_limit)
+        return mink.solve_ik(
+            self.configuration,
+            [self.hand_task, self.posture_task],
+            dt,
+            solver="daqp",
+            damping=1e-3,
+            limits=limits,
+            constraints=constraints,
+        )
+
+    def hand_error(self) -> np.ndarray:
+        """Hand task error (6,) at the last solve: translation (m), rotation (rad)."""
+        return self.hand_task.compute_error(self.configuration)
+
+    def _clip(self, q: np.ndarray) -> np.ndarray:
+        q = q.copy()
+        q[self._clip_qpos] = np.clip(q[self._clip_qpos], self._clip_lo, self._clip_hi)
+        return q
+
+
+class BaseController:
+    """Turns a (v, omega) command into velocity set-points of the planar base joints.
+
+    Speed and acceleration are limited to the MiR200's; the set-point always lies along
+    the current heading, so the base never asks for sideways motion.
+    """
+
+    def __init__(self):
+        self.v_cmd = 0.0
+        self.omega_cmd = 0.0
+        self.v = 0.0
+        self.omega = 0.0
+
+    def command(self, v: float, omega: float) -> None:
+        self.v_cmd = float(np.clip(v, -MAX_BASE_SPEED, MAX_BASE_SPEED))
+        self.omega_cmd = float(np.clip(omega, -MAX_BASE_YAW_RATE, MAX_BASE_YAW_RATE))
+
+    def update(self, yaw: float, dt: float) -> tuple[float, float, float]:
+        """World-frame set-points (vx, vy, omega) after ``dt`` s of ramping."""
+        self.v += np.clip(self.v_cmd - self.v, -MAX_BASE_ACCEL * dt, MAX_BASE_ACCEL * dt)
+        self.omega += np.clip(self.omega_cmd - self.omega, -MAX_BASE_YAW_ACCEL * dt, MAX_BASE_YAW_ACCEL * dt)
+        return self.v * np.cos(yaw), self.v * np.sin(yaw), self.omega
+
+    def halt(self) -> None:
+        self.v_cmd = self.omega_cmd = 0.0

@@ -1,0 +1,222 @@
+"""The scenes of thesis §3.1, plus a seeded random room.
+
+* ``workshop``: a square room (8 x 8 m) with a table and one door (thesis Fig. 25);
+* ``door-detect``: the workshop without the table and with a second door of another
+  look on the opposite wall (Fig. 26);
+* ``door-opening``: the thesis's box with a vertical lid on a table (Fig. 27), next to
+  the workshop's door;
+* ``random``: a room with one door whose spec and look are drawn from a seed.
+
+Every room has a corridor behind its door wall, so that push doors open into free space.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+import mujoco
+
+from ..errors import UnknownName
+from .door import (
+    STATIC,
+    WALL_THICKNESS,
+    DoorLook,
+    DoorNames,
+    DoorSpec,
+    _RANGES,
+    add_box_lid,
+    add_door_assembly,
+)
+from .robot import add_robot
+
+SCENES = ("workshop", "door-detect", "door-opening", "random")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A compiled scene: the model, its doors (the first is the mission's) and the
+    default base pose (x, y, yaw) 3 m in front of the first door, facing it."""
+
+    name: str
+    model: mujoco.MjModel
+    doors: tuple[DoorNames, ...]
+    start: tuple[float, float, float]
+    seed: int | None = None
+
+    @property
+    def door(self) -> DoorNames:
+        return self.doors[0]
+
+
+def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None) -> Scene:
+    """Build and compile scene ``name``; ``door`` overrides the scene's (first) door."""
+    if name not in SCENES:
+        raise UnknownName("scene", name, SCENES)
+    rng = np.random.default_rng(seed)
+    mj = mujoco.MjSpec()
+    mj.compiler.degree = False
+    mj.modelname = name
+    _set_options(mj)
+    half = 4.0  # room half-size, m
+    looks = [DoorLook()]
+    specs = [door or DoorSpec()]
+    table = name == "workshop" or name == "door-opening"
+    if name == "door-detect":
+        looks.append(DoorLook(leaf=(0.80, 0.80, 0.76, 1.0), casing=(0.35, 0.25, 0.18, 1.0), handle=(0.15, 0.15, 0.15, 1.0)))
+        specs.append(DoorSpec(width=0.8, hinge="right"))
+    if name == "random":
+        half = float(rng.uniform(3.6, 4.6))
+        if door is None:
+            specs[0] = random_door_spec(rng)
+        looks[0] = random_look(rng)
+    _add_floor_and_lights(mj, half)
+    doors = []
+    # The first door is in the north wall (y = +half), the second in the south wall.
+    for i, (spec, look) in enumerate(zip(specs, looks)):
+        north = i == 0
+        y_wall = half + WALL_THICKNESS / 2 if north else -(half + WALL_THICKNESS / 2)
+        into_room = np.pi if north else 0.0  # yaw turning y_D (the opening side) into the room
+        yaw = into_room if spec.opens == "pull" else into_room + np.pi
+        x = 0.0 if name != "random" else float(rng.uniform(-1.5, 1.5))
+        doors.append(
+            add_door_assembly(mj, spec, look, f"door{i}_", (x, y_wall, 0.0), yaw, wall_length=2 * half + 2 * WALL_THICKNESS)
+        )
+    _add_walls(mj, half, north_has_door=True, south_has_door=len(specs) > 1)
+    if table:
+        _add_table(mj, (-2.4, -1.2), size=(1.6, 0.8, 0.75))
+    if name == "door-opening":
+        add_box_lid(mj, (1.6, 2.6, 0.75), yaw=np.pi)
+        _add_table(mj, (1.6, 2.6), size=(1.2, 0.7, 0.75))
+    add_robot(mj)
+    model = mj.compile()
+    d0 = doors[0]
+    x0 = model.body(d0.frame_body).pos
+    start = (float(x0[0]), float(x0[1] - WALL_THICKNESS / 2 - 3.0), float(np.pi / 2))
+    return Scene(name=name, model=model, doors=tuple(doors), start=start, seed=seed)
+
+
+def random_door_spec(rng: np.random.Generator) -> DoorSpec:
+    """A door drawn uniformly from the DoorSpec ranges (moderate hinge loads)."""
+    pick = lambda key, lo=None, hi=None: float(rng.uniform(lo if lo is not None else _RANGES[key][0], hi if hi is not None else _RANGES[key][1]))
+    return DoorSpec(
+        width=pick("width"),
+        height=pick("height"),
+        thickness=pick("thickness", 0.035, 0.05),
+        mass=pick("mass", 10.0, 35.0),
+        hinge=str(rng.choice(["left", "right"])),
+        opens=str(rng.choice(["pull", "push"])),
+        handle_height=pick("handle_height"),
+        handle_length=pick("handle_length", 0.11, 0.15),
+        damping=pick("damping", 0.5, 4.0),
+        friction=pick("friction", 0.0, 1.0),
+        closer=pick("closer", 0.0, 4.0),
+        latch=True,
+        release_angle=pick("release_angle", 0.25, 0.45),
+    )
+
+
+def random_look(rng: np.random.Generator) -> DoorLook:
+    def colour(lo, hi):
+        return tuple(float(c) for c in rng.uniform(lo, hi, 3)) + (1.0,)
+
+    return DoorLook(
+        wall=colour(0.70, 0.92),
+        casing=colour(0.3, 1.0),
+        leaf=colour(0.15, 0.85),
+        handle=colour(0.1, 0.8),
+    )
+
+
+def _set_options(mj: mujoco.MjSpec) -> None:
+    mj.option.timestep = 0.002
+    mj.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    mj.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    mj.option.impratio = 10.0
+    # One 640x480 buffer without multisampling: software GL pays per pixel and per sample.
+    mj.visual.global_.offwidth = 640
+    mj.visual.global_.offheight = 480
+    mj.visual.quality.offsamples = 0
+    mj.visual.quality.shadowsize = 2048
+    mj.stat.extent = 6.0
+
+
+def _add_floor_and_lights(mj: mujoco.MjSpec, half: float) -> None:
+    tex = mj.add_texture(
+        name="floor_tex",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.45, 0.45, 0.47],
+        rgb2=[0.50, 0.50, 0.52],
+        width=256,
+        height=256,
+    )
+    mat = mj.add_material(name="floor_mat", texrepeat=[8, 8])
+    mat.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = tex.name
+    mj.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[half + 4, half + 4, 0.1],
+        material="floor_mat",
+        contype=STATIC,
+        conaffinity=0,
+    )
+    mj.worldbody.add_light(pos=[0, 0, 3.2], dir=[0, 0, -1], diffuse=[0.6, 0.6, 0.6], castshadow=False)
+    mj.worldbody.add_light(pos=[0, half + 2, 3.0], dir=[0, -0.3, -1], diffuse=[0.3, 0.3, 0.3], castshadow=False)
+    mj.worldbody.add_light(type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, dir=[0.3, 0.5, -1], diffuse=[0.35, 0.35, 0.35], castshadow=True)
+
+
+def _add_walls(mj: mujoco.MjSpec, half: float, north_has_door: bool, south_has_door: bool) -> None:
+    """East/west walls, the south wall (unless a door assembly stands there) and a
+    corridor 3 m deep behind the north wall."""
+    t, h = WALL_THICKNESS, 2.6
+    rgba = [0.86, 0.84, 0.80, 1]
+
+    def wall(name, center, half_size):
+        mj.worldbody.add_geom(
+            name=name,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=list(center),
+            size=list(half_size),
+            rgba=rgba,
+            contype=STATIC,
+            conaffinity=0,
+        )
+
+    corridor = 3.0
+    span_y = (-half - t, half + t + corridor + t)
+    cy, hy = (span_y[0] + span_y[1]) / 2, (span_y[1] - span_y[0]) / 2
+    wall("wall_east", (half + t / 2, cy, h / 2), (t / 2, hy, h / 2))
+    wall("wall_west", (-half - t / 2, cy, h / 2), (t / 2, hy, h / 2))
+    wall("corridor_end", (0, half + t + corridor + t / 2, h / 2), (half, t / 2, h / 2))
+    if not south_has_door:
+        wall("wall_south", (0, -half - t / 2, h / 2), (half, t / 2, h / 2))
+    else:
+        wall("south_end", (0, -half - t - corridor - t / 2, h / 2), (half, t / 2, h / 2))
+        wall("south_east", (half + t / 2, -half - t - corridor / 2, h / 2), (t / 2, corridor / 2 + t, h / 2))
+        wall("south_west", (-half - t / 2, -half - t - corridor / 2, h / 2), (t / 2, corridor / 2 + t, h / 2))
+
+
+def _add_table(mj: mujoco.MjSpec, xy, size) -> None:
+    lx, ly, h = size
+    body = mj.worldbody.add_body(name=f"table_{len(mj.bodies)}", pos=[xy[0], xy[1], 0])
+    body.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        pos=[0, 0, h - 0.02],
+        size=[lx / 2, ly / 2, 0.02],
+        rgba=[0.55, 0.42, 0.3, 1],
+        contype=STATIC,
+        conaffinity=0,
+    )
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[sx * (lx / 2 - 0.04), sy * (ly / 2 - 0.04), (h - 0.04) / 2],
+                size=[0.03, 0.03, (h - 0.04) / 2],
+                rgba=[0.3, 0.3, 0.3, 1],
+                contype=STATIC,
+                conaffinity=0,
+            )

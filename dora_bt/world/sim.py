@@ -1,0 +1,558 @@
+"""The simulated world: physics, the robot's sensors and servos, and scoring truth.
+
+:class:`World` owns the MuJoCo model and data. It hands out two views, deliberately
+separate:
+
+* ``world.robot`` (:class:`SimRobot`), the :class:`dora_bt.interface.Robot` that
+  behaviours, perception and control get: camera frames, wrench, encoders, odometry,
+  the static map, and motion commands. Nothing in it reveals where a door is.
+* ``world.truth`` (:class:`GroundTruth`), for scoring and benchmarks only: the true
+  door, handle and hinge poses, door angle and latch state.
+
+Time: physics at 500 Hz (``timestep`` 2 ms); the arm's IK and any hand controller at
+``control_rate`` (100 Hz); the base's velocity servo every physics step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+import cv2
+import mujoco
+
+from ..errors import DoraError
+from ..interface import (
+    BaseOdometry,
+    CameraIntrinsics,
+    JointState,
+    OccupancyGrid,
+    RGBDFrame,
+    RobotDimensions,
+    Wrench,
+)
+from .door import STATIC, WALL_THICKNESS
+from .motion import ArmIK, BaseController
+from .robot import (
+    ARM_JOINTS,
+    ARM_MOUNT,
+    BASE_BODY,
+    BASE_JOINTS,
+    BASE_LENGTH,
+    BASE_WIDTH,
+    CAMERA,
+    CAMERA_FY,
+    CAMERA_HEIGHT,
+    CAMERA_WIDTH,
+    FINGER_JOINTS,
+    FT_SITE,
+    GRIPPER_BODY,
+    GRIPPER_STROKE,
+    HAND_SITE,
+)
+from .scenes import Scene
+
+# Arm posture for looking ahead: the hand points along the base's heading at 1.15 m,
+# fingers closing vertically, the wrist camera level (solved once with the IK below).
+HOME_Q = np.array([-0.6548, -2.0441, 1.5056, 0.5386, 0.9169, 3.1409])
+MAX_HAND_SPEED = 0.25  # m/s, Cartesian set-point rate limit
+MAX_HAND_TURN = 1.0  # rad/s
+HOME_JOINT_SPEED = 0.8  # rad/s, joint-space moves to home
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Sensor imperfections, on by default.
+
+    Depth: Gaussian error with ``sigma = depth_k * z**2`` (RealSense-like; 0.01 /m gives
+    4 cm = 2% at 2 m), pixels next to depth edges dropped (a jump between neighbours
+    above ``edge_jump`` times the depth, at least 3 cm), nothing outside ``depth_range``. F/T: white noise of ``force_std`` N /
+    ``torque_std`` N m plus a bias drawn once per episode, up to ``force_bias`` N and
+    ``torque_bias`` N m per axis.
+    """
+
+    depth: bool = True
+    depth_k: float = 0.01
+    edge_jump: float = 0.02
+    depth_range: tuple[float, float] = (0.2, 6.0)
+    ft: bool = True
+    force_std: float = 0.5
+    torque_std: float = 0.03
+    force_bias: float = 1.5
+    torque_bias: float = 0.1
+
+    @classmethod
+    def off(cls) -> "SensorNoise":
+        return cls(depth=False, ft=False)
+
+
+class HandController(Protocol):
+    """A hand set-point law run inside the robot's control loop (e.g. at 100 Hz).
+
+    ``update`` gets the robot's own measurements and returns the hand pose target
+    (4x4, world) and whether the base may move (whole-body IK)."""
+
+    def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float) -> tuple[np.ndarray, bool]: ...
+
+
+class World:
+    """Physics + sensors + servos of one scene. See the module docstring."""
+
+    def __init__(self, scene: Scene, *, noise: SensorNoise = SensorNoise(), seed: int = 0, control_rate: float = 100.0):
+        self.scene = scene
+        self.model = scene.model
+        self.data = mujoco.MjData(self.model)
+        self.noise = noise
+        self.rng = np.random.default_rng(seed)
+        self.control_dt = 1.0 / control_rate
+        self._steps_per_control = max(1, round(self.control_dt / self.model.opt.timestep))
+        m = self.model
+        self._arm_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in ARM_JOINTS])
+        self._arm_act = np.array([m.actuator(n).id for n in ARM_JOINTS])
+        self._base_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in BASE_JOINTS])
+        self._base_dof = np.array([m.jnt_dofadr[m.joint(n).id] for n in BASE_JOINTS])
+        self._base_act = np.array([m.actuator(n).id for n in BASE_JOINTS])
+        self._finger_qpos = m.jnt_qposadr[m.joint(FINGER_JOINTS[0]).id]
+        self._gripper_act = m.actuator("gripper").id
+        self._hand_site = m.site(HAND_SITE).id
+        self._ft_site = m.site(FT_SITE).id
+        self._cam = m.camera(CAMERA).id
+        self._ft_force_adr = m.sensor_adr[m.sensor("ft_force").id]
+        self._ft_torque_adr = m.sensor_adr[m.sensor("ft_torque").id]
+        door_geoms = [m.geom(i).name for i in range(m.ngeom) if m.geom(i).name.startswith("door") and m.geom_contype[i] == 2]
+        arm_geoms = [
+            m.geom(i).name
+            for i in range(m.ngeom)
+            if m.geom(i).name.startswith("ur_") and m.geom_contype[i] != 0 and "wrist" not in m.geom(i).name
+        ]
+        self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms)
+        self.base = BaseController()
+        self._renderer: mujoco.Renderer | None = None
+        self.intrinsics = CameraIntrinsics(
+            CAMERA_WIDTH, CAMERA_HEIGHT, CAMERA_FY, CAMERA_FY, CAMERA_WIDTH / 2 - 0.5, CAMERA_HEIGHT / 2 - 0.5
+        )
+        self.robot = SimRobot(self)
+        self.truth = GroundTruth(self)
+        self.reset()
+
+    # -- episode -----------------------------------------------------------------
+    def reset(self, base_pose: tuple[float, float, float] | None = None) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        x, y, yaw = base_pose if base_pose is not None else self.scene.start
+        self.data.qpos[self._base_qpos] = (x, y, yaw)
+        self.data.qpos[self._arm_qpos] = HOME_Q
+        self.data.qpos[self._finger_qpos] = GRIPPER_STROKE / 2
+        self.data.qpos[self.model.jnt_qposadr[self.model.joint(FINGER_JOINTS[1]).id]] = GRIPPER_STROKE / 2
+        self.q_cmd = HOME_Q.copy()
+        self.data.ctrl[self._arm_act] = HOME_Q
+        self.data.ctrl[self._gripper_act] = GRIPPER_STROKE / 2
+        self.base = BaseController()
+        self._mode = "hold"
+        self._hand_goal: np.ndarray | None = None
+        self._hand_setpoint: np.ndarray | None = None
+        self._whole_body = False
+        self._controller: HandController | None = None
+        self._joint_goal: np.ndarray | None = None
+        self._since_control = 0
+        for door in self.scene.doors:
+            eq = self.model.equality(door.latch_equality).id
+            self.data.eq_active[eq] = door.spec.latch
+        self.ik.set_posture(self._q_for_ik())
+        self._ft_bias = np.zeros(6)
+        if self.noise.ft:
+            self._ft_bias = self.rng.uniform(-1, 1, 6) * np.repeat([self.noise.force_bias, self.noise.torque_bias], 3)
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    # -- stepping ----------------------------------------------------------------
+    def step(self, dt: float) -> None:
+        """Advance the simulation by ``dt`` s (rounded to whole physics steps)."""
+        n = max(1, round(dt / self.model.opt.timestep))
+        for _ in range(n):
+            if self._since_control == 0:
+                self._control()
+            self._since_control = (self._since_control + 1) % self._steps_per_control
+            vx, vy, wz = self.base.update(self.data.qpos[self._base_qpos[2]], self.model.opt.timestep)
+            self.data.ctrl[self._base_act] = (vx, vy, wz)
+            self._update_latches()
+            mujoco.mj_step(self.model, self.data)
+
+    def _q_for_ik(self) -> np.ndarray:
+        q = self.data.qpos.copy()
+        q[self._arm_qpos] = self.q_cmd
+        return q
+
+    def _control(self) -> None:
+        dt = self.control_dt
+        if self._mode == "joint":
+            step = np.clip(self._joint_goal - self.q_cmd, -HOME_JOINT_SPEED * dt, HOME_JOINT_SPEED * dt)
+            self.q_cmd = self.q_cmd + step
+        elif self._mode == "hand":
+            if self._controller is not None:
+                goal, self._whole_body = self._controller.update(
+                    self.time, self.robot.hand_pose(), self.robot.wrench(), dt
+                )
+                self._hand_goal = np.asarray(goal, dtype=float)
+            self._hand_setpoint = _approach(self._hand_setpoint, self._hand_goal, MAX_HAND_SPEED * dt, MAX_HAND_TURN * dt)
+            v = self.ik.solve(self._q_for_ik(), self._hand_setpoint, dt, self._whole_body)
+            self.q_cmd = self.q_cmd + v[self.ik.arm_dofs] * dt
+            if self._whole_body:
+                yaw = self.data.qpos[self._base_qpos[2]]
+                vx, vy, wz = v[self.ik.base_dofs]
+                self.base.command(vx * np.cos(yaw) + vy * np.sin(yaw), wz)
+        self.data.ctrl[self._arm_act] = self.q_cmd
+
+    def _update_latches(self) -> None:
+        for door in self.scene.doors:
+            if not door.spec.latch:
+                continue
+            eq = self.model.equality(door.latch_equality).id
+            lever = self.data.qpos[self.model.jnt_qposadr[self.model.joint(door.lever_joint).id]]
+            angle = self.data.qpos[self.model.jnt_qposadr[self.model.joint(door.hinge_joint).id]]
+            if lever >= door.spec.release_angle:
+                self.data.eq_active[eq] = 0
+            elif angle < np.deg2rad(0.5):
+                self.data.eq_active[eq] = 1  # the latch bolt snaps back into the strike
+
+    # -- commands (through SimRobot) ----------------------------------------------
+    def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False) -> None:
+        T = np.asarray(T_world_hand, dtype=float)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise DoraError("hand target must be a finite 4x4 pose")
+        if self._mode != "hand" or self._hand_setpoint is None:
+            self._hand_setpoint = self.robot.hand_pose_commanded()
+        self._mode, self._hand_goal, self._whole_body, self._controller = "hand", T, whole_body, None
+        if not whole_body:
+            self.base.halt()
+
+    def run_hand_controller(self, controller: HandController | None) -> None:
+        if controller is None:
+            self.hold()
+            return
+        if self._mode != "hand" or self._hand_setpoint is None:
+            self._hand_setpoint = self.robot.hand_pose_commanded()
+        self._hand_goal = self._hand_setpoint
+        self._mode, self._controller = "hand", controller
+
+    def command_arm_joints(self, q: np.ndarray) -> None:
+        self._mode, self._joint_goal, self._controller = "joint", np.asarray(q, dtype=float).copy(), None
+        self.base.halt()
+
+    def hold(self) -> None:
+        """Arm holds its commanded posture, base stops, controller removed."""
+        self._mode, self._controller, self._whole_body = "hold", None, False
+        self._hand_setpoint = None
+        self.base.halt()
+
+    # -- rendering ----------------------------------------------------------------
+    def renderer(self) -> mujoco.Renderer:
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, CAMERA_HEIGHT, CAMERA_WIDTH)
+            # Shadows and reflections cost ~8x per frame in software GL; a D435i sees neither.
+            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        return self._renderer
+
+    def render_camera(self) -> tuple[np.ndarray, np.ndarray]:
+        """True (noise-free) RGB (H,W,3 uint8) and depth (H,W float32, m) of the wrist camera."""
+        r = self.renderer()
+        r.update_scene(self.data, camera=self._cam)
+        rgb = r.render().copy()
+        r.enable_depth_rendering()
+        r.update_scene(self.data, camera=self._cam)
+        depth = r.render().astype(np.float32)
+        r.disable_depth_rendering()
+        return rgb, depth
+
+    def T_world_camera(self) -> np.ndarray:
+        """Optical frame (x right, y down, z forward) of the wrist camera."""
+        T = np.eye(4)
+        T[:3, :3] = self.data.cam_xmat[self._cam].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])
+        T[:3, 3] = self.data.cam_xpos[self._cam]
+        return T
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def _approach(T_from: np.ndarray, T_to: np.ndarray, max_step: float, max_turn: float) -> np.ndarray:
+    """Move pose ``T_from`` towards ``T_to`` by at most ``max_step`` m and ``max_turn`` rad."""
+    T = T_to.copy()
+    d = T_to[:3, 3] - T_from[:3, 3]
+    dist = np.linalg.norm(d)
+    if dist > max_step:
+        T[:3, 3] = T_from[:3, 3] + d * (max_step / dist)
+    q_from, q_to = np.zeros(4), np.zeros(4)
+    mujoco.mju_mat2Quat(q_from, T_from[:3, :3].flatten())
+    mujoco.mju_mat2Quat(q_to, T_to[:3, :3].flatten())
+    dq = np.zeros(3)
+    mujoco.mju_subQuat(dq, q_to, q_from)  # rotation vector taking q_from to q_to
+    angle = np.linalg.norm(dq)
+    if angle > max_turn:
+        q = q_from.copy()
+        mujoco.mju_quatIntegrate(q, dq / angle, max_turn)
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, q)
+        T[:3, :3] = mat.reshape(3, 3)
+    return T
+
+
+class SimRobot:
+    """The :class:`dora_bt.interface.Robot` of the simulated DORA (no ground truth here)."""
+
+    def __init__(self, world: World):
+        self._w = world
+        self.dims = RobotDimensions(
+            base_length=BASE_LENGTH,
+            base_width=BASE_WIDTH,
+            base_radius=float(np.hypot(BASE_LENGTH / 2, BASE_WIDTH / 2)),
+            arm_reach=1.3,
+            gripper_max_width=GRIPPER_STROKE,
+            T_base_shoulder=_translation(ARM_MOUNT[0], ARM_MOUNT[1], ARM_MOUNT[2] + 0.1273),
+        )
+        self._map: OccupancyGrid | None = None
+
+    @property
+    def time(self) -> float:
+        return self._w.time
+
+    def step(self, dt: float) -> None:
+        self._w.step(dt)
+
+    # sensors
+    def rgbd(self) -> RGBDFrame:
+        w = self._w
+        rgb, depth = w.render_camera()
+        n = w.noise
+        if n.depth:
+            depth = _noisy_depth(depth, n, w.rng)
+        else:
+            depth = np.where((depth >= n.depth_range[0]) & (depth <= n.depth_range[1]), depth, 0).astype(np.float32)
+        return RGBDFrame(rgb=rgb, depth=depth, intrinsics=w.intrinsics, T_world_camera=w.T_world_camera(), stamp=w.time)
+
+    def wrench(self) -> Wrench:
+        """Wrench the environment applies to the hand, in the F/T site frame.
+
+        MuJoCo's force/torque sensors report what the parent (the sensor body) applies
+        to the gripper; the gripper applies the opposite to the sensor, which is what a
+        real sensor measures: external load plus the gripper's weight.
+        """
+        w = self._w
+        d = w.data.sensordata
+        reading = -np.concatenate([d[w._ft_force_adr : w._ft_force_adr + 3], d[w._ft_torque_adr : w._ft_torque_adr + 3]])
+        if w.noise.ft:
+            reading = reading + w._ft_bias + w.rng.normal(0, 1, 6) * np.repeat([w.noise.force_std, w.noise.torque_std], 3)
+        return Wrench(
+            force=reading[:3],
+            torque=reading[3:],
+            R_world_sensor=w.data.site_xmat[w._ft_site].reshape(3, 3).copy(),
+            stamp=w.time,
+        )
+
+    def joint_state(self) -> JointState:
+        w = self._w
+        m = w.model
+        dof = [m.jnt_dofadr[m.joint(n).id] for n in ARM_JOINTS]
+        return JointState(ARM_JOINTS, w.data.qpos[w._arm_qpos].copy(), w.data.qvel[dof].copy())
+
+    def odometry(self) -> BaseOdometry:
+        w = self._w
+        x, y, yaw = w.data.qpos[w._base_qpos]
+        vx, vy, wz = w.data.qvel[w._base_dof]
+        c, s = np.cos(yaw), np.sin(yaw)
+        return BaseOdometry(float(x), float(y), float(yaw), float(c * vx + s * vy), float(wz), float(-s * vx + c * vy))
+
+    def hand_pose(self) -> np.ndarray:
+        w = self._w
+        return _pose(w.data.site_xpos[w._hand_site], w.data.site_xmat[w._hand_site])
+
+    def hand_pose_commanded(self) -> np.ndarray:
+        """Hand pose that the commanded joints would give (forward kinematics of q_cmd)."""
+        w = self._w
+        data = mujoco.MjData(w.model) if not hasattr(self, "_fk") else self._fk
+        self._fk = data
+        data.qpos[:] = w._q_for_ik()
+        mujoco.mj_kinematics(w.model, data)
+        return _pose(data.site_xpos[w._hand_site], data.site_xmat[w._hand_site])
+
+    def gripper_width(self) -> float:
+        return float(2 * self._w.data.qpos[self._w._finger_qpos])
+
+    def static_map(self) -> OccupancyGrid:
+        if self._map is None:
+            self._map = _rasterize_static(self._w.model, resolution=0.05)
+        return self._map
+
+    # commands
+    def command_base(self, v: float, omega: float) -> None:
+        w = self._w
+        if w._mode == "hand" and w._whole_body:
+            w.hold()
+        w.base.command(v, omega)
+
+    def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False) -> None:
+        self._w.command_hand(T_world_hand, whole_body)
+
+    def run_hand_controller(self, controller: HandController | None) -> None:
+        self._w.run_hand_controller(controller)
+
+    def command_arm_home(self) -> None:
+        self._w.command_arm_joints(HOME_Q)
+
+    def arm_at_home(self, tol: float = 0.01) -> bool:
+        return bool(np.max(np.abs(self._w.data.qpos[self._w._arm_qpos] - HOME_Q)) < tol)
+
+    def command_gripper(self, width: float, force: float | None = None) -> None:
+        """Open/close to ``width`` m (0 closes fully; the grip force is the RG2's 40 N)."""
+        w = self._w
+        w.data.ctrl[w._gripper_act] = float(np.clip(width, 0.0, GRIPPER_STROKE)) / 2
+
+    def stop(self) -> None:
+        self._w.hold()
+
+
+def _translation(x, y, z) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def _pose(pos, xmat) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = np.asarray(xmat).reshape(3, 3)
+    T[:3, 3] = pos
+    return T
+
+
+def _noisy_depth(depth: np.ndarray, n: SensorNoise, rng: np.random.Generator) -> np.ndarray:
+    """RealSense-like depth: sigma = k z^2, dropouts at depth edges, range cut."""
+    z = depth.astype(np.float32)
+    limit = np.maximum(0.03, n.edge_jump * z)
+    jump = np.zeros(z.shape, dtype=np.uint8)
+    jump[:, 1:] |= (np.abs(np.diff(z, axis=1)) > limit[:, 1:]).astype(np.uint8)
+    jump[1:, :] |= (np.abs(np.diff(z, axis=0)) > limit[1:, :]).astype(np.uint8)
+    jump = cv2.dilate(jump, np.ones((3, 3), np.uint8)).astype(bool)
+    noisy = z + rng.standard_normal(z.shape).astype(np.float32) * (n.depth_k * z * z)
+    bad = jump | (z < n.depth_range[0]) | (z > n.depth_range[1])
+    noisy[bad] = 0.0
+    return noisy
+
+
+def _rasterize_static(model: mujoco.MjModel, resolution: float) -> OccupancyGrid:
+    """Occupancy of static boxes (walls, casing, furniture, closed door leaves) between
+    1 cm and 2 m above the floor, as a mapping run would record them."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    boxes = []
+    for i in range(model.ngeom):
+        if model.geom_type[i] != mujoco.mjtGeom.mjGEOM_BOX:
+            continue
+        body = model.geom_bodyid[i]
+        static = model.geom_contype[i] == STATIC or (model.geom_contype[i] == 2 and "leaf" in model.geom(i).name)
+        if not static or model.body_rootid[body] == model.body(BASE_BODY).id:
+            continue
+        R = data.geom_xmat[i].reshape(3, 3)
+        half = model.geom_size[i]
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+        world = corners @ R.T + data.geom_xpos[i]
+        if world[:, 2].max() < 0.01 or world[:, 2].min() > 2.0:
+            continue
+        boxes.append((data.geom_xpos[i][:2].copy(), R[:2, :2].copy(), half[:2].copy()))
+    allxy = np.array([b[0] for b in boxes])
+    lo = allxy.min(axis=0) - 3.0
+    hi = allxy.max(axis=0) + 3.0
+    shape = (int(np.ceil((hi[1] - lo[1]) / resolution)), int(np.ceil((hi[0] - lo[0]) / resolution)))
+    ys = lo[1] + (np.arange(shape[0]) + 0.5) * resolution
+    xs = lo[0] + (np.arange(shape[1]) + 0.5) * resolution
+    X, Y = np.meshgrid(xs, ys)
+    occupied = np.zeros(shape, dtype=bool)
+    for center, R, half in boxes:
+        # A cell is occupied when its centre lies within the box's half sizes (+ half a
+        # cell) along the box's own in-plane axes (boxes here only turn about z).
+        dx, dy = X - center[0], Y - center[1]
+        u = dx * R[0, 0] + dy * R[1, 0]
+        v = dx * R[0, 1] + dy * R[1, 1]
+        occupied |= (np.abs(u) <= half[0] + resolution / 2) & (np.abs(v) <= half[1] + resolution / 2)
+    return OccupancyGrid(occupied=occupied, resolution=resolution, origin=(float(lo[0]), float(lo[1])))
+
+
+@dataclass(frozen=True)
+class DoorTruth:
+    """True state of a door at one instant (world frame; scoring only).
+
+    ``center``: centre of the leaf's face on the robot's side when closed; ``normal``:
+    unit normal towards the side the door opens to; ``hinge_point``: a point of the hinge
+    axis at handle height; ``handle_point``: the grasp point on the robot-side lever bar;
+    ``lever_direction``: unit vector along that bar from the spindle to its free end;
+    ``edges``: (2, 3) points at mid-height of the leaf's vertical edges (hinge edge first).
+    """
+
+    angle: float
+    lever_angle: float
+    latch_engaged: bool
+    opens: str
+    hinge_side: str
+    width: float
+    height: float
+    center: np.ndarray
+    normal: np.ndarray
+    hinge_point: np.ndarray
+    handle_point: np.ndarray
+    lever_direction: np.ndarray
+    edges: np.ndarray
+    T_world_door: np.ndarray
+
+
+class GroundTruth:
+    """Simulator truth for scoring. Never hand this to a behaviour or to perception."""
+
+    def __init__(self, world: World):
+        self._w = world
+
+    def door(self, index: int = 0) -> DoorTruth:
+        w = self._w
+        m, d = w.model, w.data
+        door = w.scene.doors[index]
+        spec = door.spec
+        T_wd = _pose(d.xpos[m.body(door.frame_body).id], d.xmat[m.body(door.frame_body).id])
+        n = T_wd[:3, 1]
+        hs = spec.hinge_sign
+        y_robot_face = WALL_THICKNESS / 2 if spec.opens == "pull" else WALL_THICKNESS / 2 - spec.thickness
+        p = lambda x, y, z: T_wd[:3, :3] @ np.array([x, y, z]) + T_wd[:3, 3]
+        center = p(0.0, y_robot_face, 0.005 + (spec.height - 0.01) / 2)
+        hinge_point = p(hs * spec.width / 2, WALL_THICKNESS / 2, spec.handle_height)
+        site = door.grasp_site_front if spec.opens == "pull" else door.grasp_site_back
+        handle = d.site_xpos[m.site(site).id].copy()
+        lever_x = d.xmat[m.body(door.lever_body).id].reshape(3, 3)[:, 0] * hs
+        mid = 0.005 + (spec.height - 0.01) / 2
+        edges = np.array([p(hs * spec.width / 2, y_robot_face, mid), p(-hs * spec.width / 2, y_robot_face, mid)])
+        hinge_q = d.qpos[m.jnt_qposadr[m.joint(door.hinge_joint).id]]
+        lever_q = d.qpos[m.jnt_qposadr[m.joint(door.lever_joint).id]]
+        eq = m.equality(door.latch_equality).id
+        return DoorTruth(
+            angle=float(hinge_q),
+            lever_angle=float(lever_q),
+            latch_engaged=bool(d.eq_active[eq]),
+            opens=spec.opens,
+            hinge_side=spec.hinge,
+            width=spec.width,
+            height=spec.height,
+            center=center,
+            normal=n.copy(),
+            hinge_point=hinge_point,
+            handle_point=handle,
+            lever_direction=lever_x,
+            edges=edges,
+            T_world_door=T_wd,
+        )
+
+    def base_pose(self) -> tuple[float, float, float]:
+        x, y, yaw = self._w.data.qpos[self._w._base_qpos]
+        return float(x), float(y), float(yaw)

@@ -1,0 +1,178 @@
+"""The simulated world on real physics: scenes, arm, IK, base, camera, F/T, latch."""
+
+import numpy as np
+import pytest
+
+from dora_bt.errors import InvalidSpec, UnknownName
+from dora_bt.navigation import PathFollower, plan_path
+from dora_bt.world import SCENES, DoorSpec, SensorNoise, World, build_scene
+
+
+@pytest.fixture(scope="module")
+def world():
+    w = World(build_scene("workshop"), noise=SensorNoise.off())
+    yield w
+    w.close()
+
+
+@pytest.fixture(autouse=True)
+def _reset(request):
+    if "world" in request.fixturenames:
+        request.getfixturevalue("world").reset()
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_every_scene_compiles_and_steps(name):
+    w = World(build_scene(name, seed=7))
+    w.step(0.3)
+    assert np.all(np.isfinite(w.data.qpos))
+    assert w.time == pytest.approx(0.3, abs=1e-9)
+
+
+def test_arm_holds_home_pose_for_two_seconds(world):
+    p0 = world.robot.hand_pose()[:3, 3].copy()
+    flange = world.data.body("ur_tool0").xpos.copy()
+    world.step(2.0)
+    assert np.linalg.norm(world.data.body("ur_tool0").xpos - flange) < 1e-3
+    assert np.linalg.norm(world.robot.hand_pose()[:3, 3] - p0) < 1e-3
+
+
+def test_ik_reaches_a_reachable_pose(world):
+    T = world.robot.hand_pose()
+    target = T.copy()
+    target[:3, 3] += (0.15, 0.10, -0.20)  # world frame: sideways, forward, down
+    c, s = np.cos(0.3), np.sin(0.3)
+    target[:3, :3] = T[:3, :3] @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])  # roll about the approach axis
+    world.robot.command_hand(target)
+    world.step(3.0)
+    reached = world.robot.hand_pose()
+    assert np.linalg.norm(reached[:3, 3] - target[:3, 3]) < 2e-3
+    cos_angle = (np.trace(reached[:3, :3].T @ target[:3, :3]) - 1) / 2
+    assert np.rad2deg(np.arccos(np.clip(cos_angle, -1, 1))) < 1.0
+
+
+def test_base_drives_to_a_goal_three_metres_away(world):
+    robot = world.robot
+    start = robot.odometry()
+    goal = np.array([start.x + 2.4, start.y - 1.8])  # 3 m away, behind and to the side
+    path = plan_path(robot.static_map(), start.xy, goal, robot.dims.base_radius + 0.05)
+    follower = PathFollower(path, goal_yaw=0.0)
+    worst_slip = 0.0
+    for _ in range(600):
+        v, omega, done = follower.command(robot.odometry())
+        if done:
+            break
+        robot.command_base(v, omega)
+        robot.step(0.05)
+        worst_slip = max(worst_slip, abs(robot.odometry().v_lateral))
+    odom = robot.odometry()
+    assert done
+    assert np.linalg.norm(odom.xy - goal) < 0.05
+    assert abs(np.rad2deg(odom.yaw)) < 3.0
+    assert worst_slip <= 0.01
+
+
+def test_world_point_projects_to_the_right_pixel_and_depth(world):
+    frame = world.robot.rgbd()
+    truth = world.truth.door()
+    T_cam_world = np.linalg.inv(frame.T_world_camera)
+    # The leaf's two vertical edges at the camera's height, on the robot-side face.
+    h_cam = frame.T_world_camera[2, 3]
+    uv = [frame.intrinsics.project(T_cam_world[:3, :3] @ (e[0], e[1], h_cam) + T_cam_world[:3, 3]) for e in truth.edges]
+    (u_left, v), (u_right, _) = sorted(uv, key=lambda p: p[0])
+    cols = np.nonzero(_leaf_mask(frame.rgb)[int(round(v))])[0]
+    # Pixel k covers [k - 0.5, k + 0.5]: the leaf's outer pixel boundaries are its edges.
+    assert abs((cols.min() - 0.5) - u_left) <= 1.0
+    assert abs((cols.max() + 0.5) - u_right) <= 1.0
+    # Depth at the leaf centre's pixel equals the optical-axis distance of the leaf face.
+    p = T_cam_world[:3, :3] @ truth.center + T_cam_world[:3, 3]
+    u, v = frame.intrinsics.project(p)
+    z = frame.depth[int(round(v)), int(round(u))]
+    assert abs(z - p[2]) < 1e-3
+
+
+def _leaf_mask(rgb):
+    # The workshop's leaf is brown: red clearly above blue.
+    r, b = rgb[..., 0].astype(int), rgb[..., 2].astype(int)
+    return (r - b) > 40
+
+
+def test_ft_sensor_reads_the_gripper_weight(world):
+    world.step(0.5)
+    wrench = world.robot.wrench()
+    m = world.model.body_subtreemass[world.model.body("gripper").id]
+    weight = m * 9.81
+    assert np.linalg.norm(wrench.force) == pytest.approx(weight, rel=0.02)
+    # Convention: the environment's load on the hand, so gravity reads downwards.
+    np.testing.assert_allclose(wrench.force_world / weight, [0, 0, -1], atol=0.02)
+
+
+def test_noise_is_on_by_default_and_switchable():
+    w = World(build_scene("workshop"), seed=3)
+    a, b = w.robot.wrench().force, w.robot.wrench().force
+    assert np.linalg.norm(a - b) > 0.05
+    frame = w.robot.rgbd()
+    assert (frame.depth == 0).mean() > 0.0005  # dropouts at depth edges
+    _, true_depth = w.render_camera()
+    valid = (frame.depth > 0) & (true_depth > 2.0) & (true_depth < 2.5)
+    err = (frame.depth - true_depth)[valid]
+    assert 0.5 * 0.01 * 2.25**2 < err.std() < 2 * 0.01 * 2.25**2  # sigma = 0.01 z^2
+
+
+def _lever_body_force(world, force_world):
+    lever = world.model.body(world.scene.door.lever_body).id
+    world.data.xfrc_applied[lever, :3] = force_world
+
+
+def test_latched_door_holds_a_50N_pull_and_swings_once_unlatched():
+    w = World(build_scene("workshop"), noise=SensorNoise.off())
+    truth = w.truth.door()
+    _lever_body_force(w, 50.0 * truth.normal)  # pull the handle towards the opening side
+    w.step(1.0)
+    assert abs(np.rad2deg(w.truth.door().angle)) < 0.5
+    assert w.truth.door().latch_engaged
+    # Press the lever past its release angle: a torque about its joint.
+    lever_dof = w.model.jnt_dofadr[w.model.joint(w.scene.door.lever_joint).id]
+    w.data.qfrc_applied[lever_dof] = 2.0
+    w.step(1.0)
+    assert w.truth.door().lever_angle > w.scene.door.spec.release_angle
+    assert not w.truth.door().latch_engaged
+    assert np.rad2deg(w.truth.door().angle) > 5.0
+
+
+@pytest.mark.parametrize(
+    "field,value", [("width", 1.5), ("height", 1.0), ("hinge", "up"), ("opens", "slide"), ("handle_height", 2.0)]
+)
+def test_invalid_door_spec_names_the_field(field, value):
+    with pytest.raises(InvalidSpec, match=field):
+        DoorSpec(**{field: value})
+
+
+def test_door_overrides_parse_and_reject_unknown_fields():
+    spec = DoorSpec().with_overrides({"width": "1.0", "hinge": "right", "latch": "false"})
+    assert (spec.width, spec.hinge, spec.latch) == (1.0, "right", False)
+    with pytest.raises(UnknownName, match="colour"):
+        DoorSpec().with_overrides({"colour": "red"})
+    with pytest.raises(InvalidSpec, match="width"):
+        DoorSpec().with_overrides({"width": "wide"})
+
+
+@pytest.mark.parametrize("hinge,opens", [("left", "pull"), ("right", "push")])
+def test_hinge_side_and_opening_direction(hinge, opens):
+    """A door opens towards its normal, with its hinge where DoorSpec says."""
+    w = World(build_scene("workshop", door=DoorSpec(hinge=hinge, opens=opens, latch=False)), noise=SensorNoise.off())
+    t0 = w.truth.door()
+    hinge_dof = w.model.jnt_dofadr[w.model.joint(w.scene.door.hinge_joint).id]
+    w.data.qfrc_applied[hinge_dof] = 10.0
+    w.step(0.5)
+    t1 = w.truth.door()
+    assert t1.angle > 0.1
+    # The latch edge moved towards the normal; the hinge point stayed.
+    free_edge = t0.edges[1]
+    leaf = w.model.geom(f"{w.scene.door.prefix}leaf").id
+    moved = w.data.geom_xpos[leaf] - t0.center
+    assert np.dot(moved, t0.normal) > 0.05
+    # Seen from the opening side (looking along -normal), "left" is +x of that view.
+    view_left = np.cross(np.array([0.0, 0, 1]), -t0.normal)
+    side = np.dot(t0.hinge_point - free_edge, view_left)
+    assert (side > 0) == (hinge == "left")

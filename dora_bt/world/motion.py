@@ -13,6 +13,8 @@ with daqp at the control rate (100 Hz). Two modes:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 import mink
@@ -146,9 +148,11 @@ class BaseController:
 
     def update(self, yaw: float, dt: float) -> tuple[float, float, float]:
         """World-frame set-points (vx, vy, omega) after ``dt`` s of ramping."""
-        self.v += np.clip(self.v_cmd - self.v, -MAX_BASE_ACCEL * dt, MAX_BASE_ACCEL * dt)
-        self.omega += np.clip(self.omega_cmd - self.omega, -MAX_BASE_YAW_ACCEL * dt, MAX_BASE_YAW_ACCEL * dt)
-        return self.v * np.cos(yaw), self.v * np.sin(yaw), self.omega
+        # Plain floats: this runs every physics step, where numpy's scalar calls dominate.
+        dv, dw = MAX_BASE_ACCEL * dt, MAX_BASE_YAW_ACCEL * dt
+        self.v += min(dv, max(-dv, self.v_cmd - self.v))
+        self.omega += min(dw, max(-dw, self.omega_cmd - self.omega))
+        return self.v * math.cos(yaw), self.v * math.sin(yaw), self.omega
 
     def halt(self) -> None:
         self.v_cmd = self.omega_cmd = 0.0

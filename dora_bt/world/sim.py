@@ -60,6 +60,7 @@ HOME_Q = np.array([-0.6548, -2.0441, 1.5056, 0.5386, 0.9169, 3.1409])
 MAX_HAND_SPEED = 0.25  # m/s, Cartesian set-point rate limit
 MAX_HAND_TURN = 1.0  # rad/s
 HOME_JOINT_SPEED = 0.8  # rad/s, joint-space moves to home
+_LATCH_ANGLE = np.deg2rad(0.5)  # rad, door angle under which the latch bolt re-engages
 
 
 @dataclass(frozen=True)
@@ -128,6 +129,18 @@ class World:
             if m.geom(i).name.startswith("ur_") and m.geom_contype[i] != 0 and "wrist" not in m.geom(i).name
         ]
         self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms)
+        # (equality id, lever qpos, hinge qpos, release angle) of each latched door.
+        self._latches = [
+            (
+                m.equality(door.latch_equality).id,
+                m.jnt_qposadr[m.joint(door.lever_joint).id],
+                m.jnt_qposadr[m.joint(door.hinge_joint).id],
+                door.spec.release_angle,
+            )
+            for door in scene.doors
+            if door.spec.latch
+        ]
+        self._fk_data = mujoco.MjData(m)
         self.base = BaseController()
         self._renderer: mujoco.Renderer | None = None
         self.intrinsics = CameraIntrinsics(
@@ -208,15 +221,11 @@ class World:
         self.data.ctrl[self._arm_act] = self.q_cmd
 
     def _update_latches(self) -> None:
-        for door in self.scene.doors:
-            if not door.spec.latch:
-                continue
-            eq = self.model.equality(door.latch_equality).id
-            lever = self.data.qpos[self.model.jnt_qposadr[self.model.joint(door.lever_joint).id]]
-            angle = self.data.qpos[self.model.jnt_qposadr[self.model.joint(door.hinge_joint).id]]
-            if lever >= door.spec.release_angle:
+        qpos = self.data.qpos
+        for eq, lever, hinge, release in self._latches:
+            if qpos[lever] >= release:
                 self.data.eq_active[eq] = 0
-            elif angle < np.deg2rad(0.5):
+            elif qpos[hinge] < _LATCH_ANGLE:
                 self.data.eq_active[eq] = 1  # the latch bolt snaps back into the strike
 
     # -- commands (through SimRobot) ----------------------------------------------
@@ -376,8 +385,7 @@ class SimRobot:
     def hand_pose_commanded(self) -> np.ndarray:
         """Hand pose that the commanded joints would give (forward kinematics of q_cmd)."""
         w = self._w
-        data = mujoco.MjData(w.model) if not hasattr(self, "_fk") else self._fk
-        self._fk = data
+        data = w._fk_data
         data.qpos[:] = w._q_for_ik()
         mujoco.mj_kinematics(w.model, data)
         return _pose(data.site_xpos[w._hand_site], data.site_xmat[w._hand_site])

@@ -181,6 +181,16 @@ class RobotDimensions:
     T_base_shoulder: np.ndarray = field(default_factory=lambda: np.eye(4))
 
 
+class HandController(Protocol):
+    """A hand set-point law the robot runs inside its own control loop (100 Hz or more).
+
+    ``update`` gets the robot's measurements (hand pose from kinematics, the wrench) and
+    returns the hand pose target (4x4, world) and whether the base may move with the arm
+    (whole-body IK)."""
+
+    def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float) -> tuple[np.ndarray, bool]: ...
+
+
 @runtime_checkable
 class Robot(Protocol):
     """What a behaviour may ask of the robot. A real-robot backend implements this.
@@ -216,6 +226,8 @@ class Robot(Protocol):
     def command_base(self, v: float, omega: float) -> None: ...
 
     def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False) -> None: ...
+
+    def run_hand_controller(self, controller: HandController | None) -> None: ...
 
     def command_arm_home(self) -> None: ...
 

@@ -16,8 +16,6 @@ Time: physics at 500 Hz (``timestep`` 2 ms); the arm's IK and any hand controlle
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
-
 import numpy as np
 
 import cv2
@@ -27,6 +25,7 @@ from ..errors import DoraError
 from ..interface import (
     BaseOdometry,
     CameraIntrinsics,
+    HandController,
     JointState,
     OccupancyGrid,
     RGBDFrame,
@@ -87,15 +86,6 @@ class SensorNoise:
     @classmethod
     def off(cls) -> "SensorNoise":
         return cls(depth=False, ft=False)
-
-
-class HandController(Protocol):
-    """A hand set-point law run inside the robot's control loop (e.g. at 100 Hz).
-
-    ``update`` gets the robot's own measurements and returns the hand pose target
-    (4x4, world) and whether the base may move (whole-body IK)."""
-
-    def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float) -> tuple[np.ndarray, bool]: ...
 
 
 class World:
@@ -162,6 +152,7 @@ class World:
         self.data.ctrl[self._arm_act] = HOME_Q
         self.data.ctrl[self._gripper_act] = GRIPPER_STROKE / 2
         self.base = BaseController()
+        self.robot.last_frame = None
         self._mode = "hold"
         self._hand_goal: np.ndarray | None = None
         self._hand_setpoint: np.ndarray | None = None
@@ -327,6 +318,7 @@ class SimRobot:
             T_base_shoulder=_translation(ARM_MOUNT[0], ARM_MOUNT[1], ARM_MOUNT[2] + 0.1273),
         )
         self._map: OccupancyGrid | None = None
+        self.last_frame: RGBDFrame | None = None  # the latest rgbd(), for recorders
 
     @property
     def time(self) -> float:
@@ -344,7 +336,8 @@ class SimRobot:
             depth = _noisy_depth(depth, n, w.rng)
         else:
             depth = np.where((depth >= n.depth_range[0]) & (depth <= n.depth_range[1]), depth, 0).astype(np.float32)
-        return RGBDFrame(rgb=rgb, depth=depth, intrinsics=w.intrinsics, T_world_camera=w.T_world_camera(), stamp=w.time)
+        self.last_frame = RGBDFrame(rgb=rgb, depth=depth, intrinsics=w.intrinsics, T_world_camera=w.T_world_camera(), stamp=w.time)
+        return self.last_frame
 
     def wrench(self) -> Wrench:
         """Wrench the environment applies to the hand, in the F/T site frame.
@@ -499,6 +492,7 @@ class DoorTruth:
     unit normal towards the side the door opens to; ``hinge_point``: a point of the hinge
     axis at handle height; ``handle_point``: the grasp point on the robot-side lever bar;
     ``lever_direction``: unit vector along that bar from the spindle to its free end;
+    ``handle_point_closed``: where ``handle_point`` is with the door shut and the lever up;
     ``edges``: (2, 3) points at mid-height of the leaf's vertical edges (hinge edge first).
     """
 
@@ -514,6 +508,7 @@ class DoorTruth:
     hinge_point: np.ndarray
     handle_point: np.ndarray
     lever_direction: np.ndarray
+    handle_point_closed: np.ndarray
     edges: np.ndarray
     T_world_door: np.ndarray
 
@@ -538,6 +533,9 @@ class GroundTruth:
         hinge_point = p(hs * spec.width / 2, WALL_THICKNESS / 2, spec.handle_height)
         site = door.grasp_site_front if spec.opens == "pull" else door.grasp_site_back
         handle = d.site_xpos[m.site(site).id].copy()
+        # Leaf, lever and site frames carry no rotation at zero joint angles: offsets add up.
+        offset = m.body(door.leaf_body).pos + m.body(door.lever_body).pos + m.site(site).pos
+        handle_closed = T_wd[:3, :3] @ offset + T_wd[:3, 3]
         lever_x = d.xmat[m.body(door.lever_body).id].reshape(3, 3)[:, 0] * hs
         mid = 0.005 + (spec.height - 0.01) / 2
         edges = np.array([p(hs * spec.width / 2, y_robot_face, mid), p(-hs * spec.width / 2, y_robot_face, mid)])
@@ -557,6 +555,7 @@ class GroundTruth:
             hinge_point=hinge_point,
             handle_point=handle,
             lever_direction=lever_x,
+            handle_point_closed=handle_closed,
             edges=edges,
             T_world_door=T_wd,
         )
@@ -564,3 +563,66 @@ class GroundTruth:
     def base_pose(self) -> tuple[float, float, float]:
         x, y, yaw = self._w.data.qpos[self._w._base_qpos]
         return float(x), float(y), float(yaw)
+
+
+@dataclass(frozen=True, eq=False)
+class GeomVisual:
+    """One visible geom for loggers: its body, shape and pose in the body frame.
+
+    ``kind`` is box | cylinder | capsule | sphere | plane | mesh; ``size`` is MuJoCo's
+    (half sizes, radius/half length); ``quat`` is wxyz; meshes carry vertices/faces.
+    """
+
+    body: str
+    kind: str
+    size: np.ndarray
+    pos: np.ndarray
+    quat: np.ndarray
+    rgba: np.ndarray
+    vertices: np.ndarray | None = None
+    faces: np.ndarray | None = None
+
+
+_GEOM_KINDS = {
+    mujoco.mjtGeom.mjGEOM_BOX.value: "box",
+    mujoco.mjtGeom.mjGEOM_CYLINDER.value: "cylinder",
+    mujoco.mjtGeom.mjGEOM_CAPSULE.value: "capsule",
+    mujoco.mjtGeom.mjGEOM_SPHERE.value: "sphere",
+    mujoco.mjtGeom.mjGEOM_PLANE.value: "plane",
+    mujoco.mjtGeom.mjGEOM_MESH.value: "mesh",
+}
+
+
+def geom_visuals(model: mujoco.MjModel) -> list[GeomVisual]:
+    """Every geom with a visible colour, in its body's frame (for recorders)."""
+    out = []
+    for i in range(model.ngeom):
+        kind = _GEOM_KINDS.get(int(model.geom_type[i]))
+        if kind is None or model.geom_rgba[i, 3] == 0:
+            continue
+        verts = faces = None
+        if kind == "mesh":
+            mid = model.geom_dataid[i]
+            v0, nv = model.mesh_vertadr[mid], model.mesh_vertnum[mid]
+            f0, nf = model.mesh_faceadr[mid], model.mesh_facenum[mid]
+            verts = model.mesh_vert[v0 : v0 + nv].copy()
+            faces = model.mesh_face[f0 : f0 + nf].copy()
+        out.append(
+            GeomVisual(
+                body=model.body(model.geom_bodyid[i]).name or "world",
+                kind=kind,
+                size=model.geom_size[i].copy(),
+                pos=model.geom_pos[i].copy(),
+                quat=model.geom_quat[i].copy(),
+                rgba=model.geom_rgba[i].copy(),
+                vertices=verts,
+                faces=faces,
+            )
+        )
+    return out
+
+
+def body_poses(world: World) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """World pose (position, quaternion wxyz) of every non-world body."""
+    m, d = world.model, world.data
+    return {m.body(b).name: (d.xpos[b].copy(), d.xquat[b].copy()) for b in range(1, m.nbody)}

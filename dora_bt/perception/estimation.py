@@ -1,0 +1,841 @@
+"""3-D door and handle estimation from one RGB-D frame and a 2-D detection.
+
+The thesis read depth at the bounding box's corners (§3.3), which lie on the wall or
+beyond the leaf's edge, and was off by ~0.3 m sideways and 0.2 m in depth. Here depth is
+used only where it is good, for the *plane*; the *extent* comes from colour:
+
+1. **Plane.** The leaf's face is fitted to the depth points inside the (eroded)
+   detection: RANSAC on 8x8-pixel block means (so a block's noise is ``sigma/8``), then
+   weighted least squares on every second full-resolution pixel, each weighted by
+   ``1/sigma(z)^2`` with the sensor model ``sigma = depth_sigma_k z^2`` (RealSense-like).
+2. **Rectification.** The RGB image is warped onto that plane (a homography) in metric
+   coordinates ``(s, z)``: ``s`` along the leaf to the image's right, ``z`` up. The door
+   is an axis-aligned rectangle there whatever the viewing angle.
+3. **Edges.** Column profiles (median colour over the rows of the leaf) give the two
+   vertical edges as the innermost strong colour steps, sub-pixel; a row profile gives
+   the top. An edge the camera sees past the casing's front corner (the camera is
+   beyond that edge sideways) is corrected for the occlusion by the trim standing
+   ``casing_depth`` plus the leaf's recess in front of the leaf.
+4. **Side.** The wall around the casing is fitted with the leaf's normal: a leaf flush
+   with the wall opens towards the viewer (pull), one recessed behind the wall face by
+   more than ``recess_threshold`` opens away (push; its robot-side face is recessed by
+   the wall minus the leaf thickness).
+5. **Handle and hinge.** The lever is the compact blob inside the leaf at handle
+   height whose colour differs from the leaf; the hinge is the vertical edge farther
+   from it (thesis §3.3.6), and the lever points towards the hinge.
+
+Frames: everything returned is in the world frame (z up, metres). ``s``/``z``/``d`` are
+the plane frame of :class:`PlaneFrame` (``d`` towards the camera).
+
+numpy and cv2 only (no simulator imports): perception sees RGB, depth, intrinsics and
+``T_world_camera``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from ..errors import InvalidSpec
+from ..interface import RGBDFrame
+from .detection import Detection2D, Detector
+
+Z_UP = np.array([0.0, 0.0, 1.0])
+DEPTH_SIGMA_K = 0.01
+"""Depth noise model ``sigma(z) = k z^2`` (m, z in m): a D435i's, 1 cm at 1 m."""
+BLOCK = 8
+"""Side (px) of the depth blocks whose means RANSAC samples."""
+
+
+# --------------------------------------------------------------------------------------
+# Results
+
+
+def _vec(value, shape, owner: str, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape or not np.all(np.isfinite(arr)):
+        raise InvalidSpec(owner, name, getattr(arr, "shape", value), f"a finite array of shape {shape}")
+    return arr
+
+
+def _unit(value, owner: str, name: str) -> np.ndarray:
+    arr = _vec(value, (3,), owner, name)
+    if abs(np.linalg.norm(arr) - 1.0) > 1e-6:
+        raise InvalidSpec(owner, name, arr.tolist(), "a unit vector")
+    return arr
+
+
+def _conf(value, owner: str, name: str) -> float:
+    if not 0.0 <= float(value) <= 1.0:
+        raise InvalidSpec(owner, name, value, "a confidence in [0, 1]")
+    return float(value)
+
+
+@dataclass(frozen=True, eq=False)
+class HandleEstimate:
+    """A lever handle (world frame, m).
+
+    ``grasp_point``: the middle of the lever bar's axis (where DoorTruth's
+    ``handle_point`` is); ``lever_direction``: unit vector along the bar from the spindle
+    to the free end (towards the hinge); ``length``: the bar's visible length;
+    ``standoff``: the bar axis's distance in front of the leaf face; ``confidence`` in
+    [0, 1].
+    """
+
+    grasp_point: np.ndarray
+    lever_direction: np.ndarray
+    length: float
+    standoff: float
+    confidence: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "grasp_point", _vec(self.grasp_point, (3,), "HandleEstimate", "grasp_point"))
+        object.__setattr__(self, "lever_direction", _unit(self.lever_direction, "HandleEstimate", "lever_direction"))
+        if not 0.0 < self.length < 1.0:
+            raise InvalidSpec("HandleEstimate", "length", self.length, "in (0, 1) m")
+        if not -0.05 <= self.standoff <= 0.3:
+            raise InvalidSpec("HandleEstimate", "standoff", self.standoff, "in [-0.05, 0.3] m")
+        object.__setattr__(self, "confidence", _conf(self.confidence, "HandleEstimate", "confidence"))
+
+
+@dataclass(frozen=True, eq=False)
+class DoorEstimate:
+    """A closed door measured from one side (world frame, m; confidences in [0, 1]).
+
+    ``center``: centre of the leaf's face on the camera's side (DoorTruth's ``center``).
+    ``normal``: unit, horizontal-ish, towards the side the door opens to when
+    ``opens_towards_viewer`` is known (towards the camera for a pull door, away for a
+    push door); the measured face normal always points at the camera
+    (:attr:`normal_to_viewer`). ``width``/``height``: the leaf's; ``height_measured`` is
+    False where the top edge was not in view (then ``height`` is the prior and ``center``
+    sits at half of it). ``edges``: (2, 3) points at the leaf's mid-height on its
+    vertical edges, the viewer's left edge first. ``hinge_index``: 0 or 1, which of
+    ``edges`` is the hinge edge (the one farther from the handle), None if no handle
+    was found. ``hinge_side``: 'left'/'right' as :class:`DoorSpec` defines it (seen from
+    the side the door opens towards). ``hinge_point``: a point of the hinge axis at
+    handle height on the opening-side face of the leaf (for a push door that face is
+    the far one: the camera's face plus ``thickness_prior`` along ``normal``).
+    ``hinge_axis`` is the axis direction (up). ``handle``: the lever as seen from here
+    (coarse at a distance: use :func:`estimate_handle` close up). ``touches_border``:
+    the leaf reaches the image's left or right border, so a vertical edge may be missing.
+    """
+
+    center: np.ndarray
+    normal: np.ndarray
+    width: float
+    height: float
+    edges: np.ndarray
+    opens_towards_viewer: bool | None
+    hinge_index: int | None
+    hinge_side: str | None
+    hinge_point: np.ndarray | None
+    handle: HandleEstimate | None
+    height_measured: bool = True
+    touches_border: bool = False
+    recess: float = 0.0
+    center_confidence: float = 1.0
+    normal_confidence: float = 1.0
+    width_confidence: float = 1.0
+    height_confidence: float = 1.0
+    opens_confidence: float = 0.0
+    hinge_confidence: float = 0.0
+    detection_score: float = 1.0
+    camera_position: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    hinge_axis: np.ndarray = field(default_factory=lambda: Z_UP.copy())
+
+    def __post_init__(self):
+        o = "DoorEstimate"
+        object.__setattr__(self, "center", _vec(self.center, (3,), o, "center"))
+        object.__setattr__(self, "normal", _unit(self.normal, o, "normal"))
+        object.__setattr__(self, "edges", _vec(self.edges, (2, 3), o, "edges"))
+        object.__setattr__(self, "hinge_axis", _unit(self.hinge_axis, o, "hinge_axis"))
+        object.__setattr__(self, "camera_position", np.asarray(self.camera_position, dtype=float))
+        if not 0.2 < self.width < 3.0:
+            raise InvalidSpec(o, "width", self.width, "in (0.2, 3) m")
+        if not 0.2 < self.height < 4.0:
+            raise InvalidSpec(o, "height", self.height, "in (0.2, 4) m")
+        if self.hinge_index not in (None, 0, 1):
+            raise InvalidSpec(o, "hinge_index", self.hinge_index, "0, 1 or None")
+        if self.hinge_side not in (None, "left", "right"):
+            raise InvalidSpec(o, "hinge_side", self.hinge_side, "'left', 'right' or None")
+        if self.hinge_point is not None:
+            object.__setattr__(self, "hinge_point", _vec(self.hinge_point, (3,), o, "hinge_point"))
+        if self.opens_towards_viewer not in (None, True, False):
+            raise InvalidSpec(o, "opens_towards_viewer", self.opens_towards_viewer, "True, False or None")
+        for name in (
+            "center_confidence", "normal_confidence", "width_confidence", "height_confidence",
+            "opens_confidence", "hinge_confidence", "detection_score",
+        ):
+            object.__setattr__(self, name, _conf(getattr(self, name), o, name))
+
+    @property
+    def normal_to_viewer(self) -> np.ndarray:
+        """Unit normal of the measured face, pointing at the camera's side."""
+        return -self.normal if self.opens_towards_viewer is False else self.normal.copy()
+
+    @property
+    def opens(self) -> str | None:
+        """'pull' (towards the viewer), 'push' or None."""
+        return None if self.opens_towards_viewer is None else ("pull" if self.opens_towards_viewer else "push")
+
+    @property
+    def hinge_edge(self) -> np.ndarray | None:
+        return None if self.hinge_index is None else self.edges[self.hinge_index]
+
+    @property
+    def latch_edge(self) -> np.ndarray | None:
+        return None if self.hinge_index is None else self.edges[1 - self.hinge_index]
+
+
+# --------------------------------------------------------------------------------------
+# Geometry helpers (shared with the geometric detector)
+
+
+def depth_sigma(z: np.ndarray, k: float = DEPTH_SIGMA_K) -> np.ndarray:
+    """Depth noise (m) at depth ``z`` (m)."""
+    return k * np.asarray(z) ** 2 + 1e-3
+
+
+@dataclass(frozen=True)
+class BlockCloud:
+    """Means of BLOCK x BLOCK depth blocks: ``p_world`` (N, 3), their block indices
+    ``ij`` (N, 2: row, column), depths ``z`` (N,), the grid shape and the fraction
+    ``frac`` (N,) of each block's pixels that had depth."""
+
+    p_world: np.ndarray
+    ij: np.ndarray
+    z: np.ndarray
+    shape: tuple[int, int]
+    frac: np.ndarray
+
+
+_CLOUD_CACHE: list = []
+
+
+def block_cloud(frame: RGBDFrame, block: int = BLOCK) -> BlockCloud:
+    """World points of the block means of ``frame``'s depth (blocks with at least 30 %
+    valid pixels; ``frac`` says how many). Cached for the last frame seen, since the
+    detector and the estimator both need it."""
+    for key, value in _CLOUD_CACHE:
+        if key[0] is frame.depth and key[1] is frame.T_world_camera and key[2] == block:
+            return value
+    depth = frame.depth
+    h, w = depth.shape
+    gh, gw = h // block, w // block
+    d = depth[: gh * block, : gw * block]
+    valid = (d > 0).astype(np.float32)
+    dsum = cv2.resize(d, (gw, gh), interpolation=cv2.INTER_AREA)
+    frac = cv2.resize(valid, (gw, gh), interpolation=cv2.INTER_AREA)
+    ok = frac >= 0.3
+    i, j = np.nonzero(ok)
+    z = dsum[i, j] / frac[i, j]
+    u = j * block + (block - 1) / 2
+    v = i * block + (block - 1) / 2
+    p_cam = frame.intrinsics.backproject(u, v, z)
+    T = frame.T_world_camera
+    cloud = BlockCloud(p_cam @ T[:3, :3].T + T[:3, 3], np.stack([i, j], axis=1), z, (gh, gw), frac[i, j])
+    _CLOUD_CACHE[:] = [((frame.depth, frame.T_world_camera, block), cloud)]
+    return cloud
+
+
+def pixel_cloud(frame: RGBDFrame, mask: np.ndarray | None = None, stride: int = 2):
+    """World points, depths and pixel (v, u) of valid pixels on a ``stride`` grid."""
+    d = frame.depth[::stride, ::stride]
+    ok = d > 0
+    if mask is not None:
+        ok &= mask[::stride, ::stride]
+    v, u = np.nonzero(ok)
+    z = d[v, u]
+    v, u = v * stride, u * stride
+    p_cam = frame.intrinsics.backproject(u, v, z)
+    T = frame.T_world_camera
+    return p_cam @ T[:3, :3].T + T[:3, 3], z, v, u
+
+
+def fit_plane_lsq(points: np.ndarray, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted least-squares plane: (centroid, unit normal) minimising sum w (n.(p-c))^2."""
+    w = np.ones(len(points)) if weights is None else weights
+    c = (points * w[:, None]).sum(0) / w.sum()
+    q = points - c
+    cov = (q * w[:, None]).T @ q
+    _, vecs = np.linalg.eigh(cov)
+    return c, vecs[:, 0]
+
+
+def ransac_plane(
+    points: np.ndarray,
+    tol: np.ndarray,
+    iterations: int = 120,
+    rng: np.random.Generator | None = None,
+    vertical: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """RANSAC plane through ``points`` (N, 3) with per-point inlier tolerance ``tol``.
+
+    ``vertical``: planes containing the z axis only (2-point samples in x-y). Returns
+    (centroid, unit normal, inlier mask) after a least-squares refit, or None.
+    """
+    n_pts = len(points)
+    if n_pts < 10:
+        return None
+    rng = rng or np.random.default_rng(0)
+    if vertical:
+        idx = rng.integers(0, n_pts, size=(iterations, 2))
+        d = points[idx[:, 1], :2] - points[idx[:, 0], :2]
+        normals = np.stack([-d[:, 1], d[:, 0], np.zeros(iterations)], axis=1)
+    else:
+        idx = rng.integers(0, n_pts, size=(iterations, 3))
+        a, b, c = points[idx[:, 0]], points[idx[:, 1]], points[idx[:, 2]]
+        normals = np.cross(b - a, c - a)
+    norm = np.linalg.norm(normals, axis=1)
+    good = norm > 1e-9
+    if not good.any():
+        return None
+    normals = normals[good] / norm[good, None]
+    anchors = points[idx[good, 0]]
+    offsets = np.einsum("ij,ij->i", normals, anchors)
+    # Score the hypotheses on at most 800 points; the winner's inliers on all of them.
+    sub = rng.choice(n_pts, size=min(n_pts, 800), replace=False) if n_pts > 800 else np.arange(n_pts)
+    resid = np.abs(points[sub] @ normals.T - offsets)  # (n, K)
+    counts = (resid < tol[sub, None]).sum(0)
+    best = int(np.argmax(counts))
+    inliers = np.abs(points @ normals[best] - offsets[best]) < tol
+    if inliers.sum() < 10:
+        return None
+    for _ in range(2):
+        c, n = fit_plane_lsq(points[inliers])
+        if vertical:
+            n = np.array([n[0], n[1], 0.0])
+            n /= np.linalg.norm(n)
+        inliers = np.abs((points - c) @ n) < tol
+        if inliers.sum() < 10:
+            return None
+    return c, n, inliers
+
+
+@dataclass(frozen=True)
+class PlaneFrame:
+    """A plane with in-plane axes: ``origin`` (world point), ``normal`` (unit, towards
+    the camera), ``up`` (world z made orthogonal to the normal), ``right`` = up x normal
+    (to the image's right as the camera looks at the plane). Plane coordinates
+    ``(s, z, d)``: ``s`` along ``right``, ``z`` along ``up`` (measured from the world's
+    z = 0 when ``origin`` is on z = 0), ``d`` along ``normal``."""
+
+    origin: np.ndarray
+    normal: np.ndarray
+    up: np.ndarray
+    right: np.ndarray
+
+    @classmethod
+    def from_plane(cls, point: np.ndarray, normal: np.ndarray, camera: np.ndarray) -> "PlaneFrame":
+        n = normal / np.linalg.norm(normal)
+        if np.dot(camera - point, n) < 0:
+            n = -n
+        up = Z_UP - np.dot(Z_UP, n) * n
+        up /= np.linalg.norm(up)
+        right = np.cross(up, n)
+        # Origin: the plane's point below ``point`` at world z = 0 (so that plane z ~ height).
+        origin = point - up * (point[2] / max(up[2], 1e-6))
+        return cls(origin, n, up, right)
+
+    @property
+    def R(self) -> np.ndarray:
+        """3x3 with columns right, up, normal (plane -> world)."""
+        return np.stack([self.right, self.up, self.normal], axis=1)
+
+    def to_plane(self, p_world: np.ndarray) -> np.ndarray:
+        return (np.asarray(p_world) - self.origin) @ self.R
+
+    def to_world(self, s, z, d=0.0) -> np.ndarray:
+        s, z, d = np.broadcast_arrays(np.asarray(s, float), np.asarray(z, float), np.asarray(d, float))
+        return self.origin + s[..., None] * self.right + z[..., None] * self.up + d[..., None] * self.normal
+
+    def shifted(self, d: float) -> "PlaneFrame":
+        return PlaneFrame(self.origin + d * self.normal, self.normal, self.up, self.right)
+
+    def intersect_pixels(self, frame: RGBDFrame, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Plane coordinates (s, z) where the pixels' rays meet the plane, (N, 2)."""
+        K = frame.intrinsics
+        rays_cam = np.stack([(np.asarray(u, float) - K.cx) / K.fx, (np.asarray(v, float) - K.cy) / K.fy, np.ones(np.shape(u))], -1)
+        T = frame.T_world_camera
+        rays = rays_cam @ T[:3, :3].T
+        c = T[:3, 3]
+        denom = rays @ self.normal
+        t = np.dot(self.origin - c, self.normal) / np.where(np.abs(denom) < 1e-9, np.nan, denom)
+        p = c + t[:, None] * rays
+        return self.to_plane(p)[:, :2]
+
+
+def rectify(
+    frame: RGBDFrame,
+    plane: PlaneFrame,
+    s0: float,
+    s1: float,
+    z0: float,
+    z1: float,
+    res: float | tuple[float, float],
+    image: np.ndarray | None = None,
+    interpolation: int = cv2.INTER_LINEAR,
+):
+    """Warp ``image`` (default the RGB) onto ``plane``: column c is ``s = s0 + c res_s``,
+    row r is ``z = z1 - r res_z`` (``res`` = res_s or (res_s, res_z)). Returns
+    (rectified, valid mask of pixels that came from inside the image, H) with H mapping
+    rectified (c, r, 1) to image pixel centres (u, v, 1)."""
+    res_s, res_z = (res, res) if np.isscalar(res) else res
+    T = frame.T_world_camera
+    R_cw = T[:3, :3].T
+    t_cw = -R_cw @ T[:3, 3]
+    corner = plane.to_world(s0, z1)
+    M = np.stack([R_cw @ plane.right * res_s, -R_cw @ plane.up * res_z, R_cw @ corner + t_cw], axis=1)
+    H = frame.intrinsics.K @ M
+    w = max(int(np.ceil((s1 - s0) / res_s)) + 1, 2)
+    h = max(int(np.ceil((z1 - z0) / res_z)) + 1, 2)
+    src = frame.rgb if image is None else image
+    flags = interpolation | cv2.WARP_INVERSE_MAP
+    out = cv2.warpPerspective(src, H, (w, h), flags=flags, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    ones = np.full(frame.depth.shape, 255, np.uint8)
+    ok = cv2.warpPerspective(ones, H, (w, h), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP, borderValue=0) > 0
+    return out, ok, H
+
+
+def to_lab(rgb: np.ndarray) -> np.ndarray:
+    """Lab (float32, L in 0-100 and a, b roughly +-100) of an RGB uint8 image."""
+    return cv2.cvtColor(rgb.astype(np.float32) * (1.0 / 255.0), cv2.COLOR_RGB2Lab)
+
+
+def first_step(profile: np.ndarray, start: int, stop: int, min_step: float, lag: int = 3) -> tuple[float, float] | None:
+    """The first colour step scanning ``profile`` (N, C) from index ``start`` towards
+    ``stop``: the first sample that differs by more than ``min_step`` from the one
+    ``lag`` samples back (smooth shading changes far less than that over a few pixels).
+    The step's position is where the colour distance from the last clean sample crosses
+    half of its value one sample past the step (sub-pixel: the boundary of a mixed
+    pixel). Returns (index, step size) or None."""
+    n = len(profile)
+    step = 1 if stop > start else -1
+    for i in range(start + lag * step, stop, step):
+        if not 0 <= i < n or not 0 <= i + step < n:
+            break
+        if np.linalg.norm(profile[i] - profile[i - lag * step]) <= min_step:
+            continue
+        ref = profile[i - 2 * step] if 0 <= i - 2 * step < n else profile[i - lag * step]
+        d_prev = float(np.linalg.norm(profile[i - step] - ref))
+        d_i = float(np.linalg.norm(profile[i] - ref))
+        d_next = float(np.linalg.norm(profile[i + step] - ref))
+        level = 0.5 * max(d_i, d_next)
+        if d_i >= level:  # crossing between i - step and i
+            t = (level - d_prev) / max(d_i - d_prev, 1e-9)
+            pos = (i - step) + step * np.clip(t, 0.0, 1.0)
+        else:  # between i and i + step
+            t = (level - d_i) / max(d_next - d_i, 1e-9)
+            pos = i + step * np.clip(t, 0.0, 1.0)
+        # The edge lies half a sample before the crossing of a blurred step's midpoint.
+        return float(pos), max(d_i, d_next)
+    return None
+
+
+# --------------------------------------------------------------------------------------
+# Door estimation
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Tuning of :func:`estimate_door_from_detection` (lengths in m).
+
+    ``height_prior``/``thickness_prior``: used where the top edge is out of view / for
+    a push door's far face. ``floor_z``: world height of the floor (the leaf's bottom
+    when it is out of view). ``casing_depth``: how far the trim stands off the wall (the
+    occluding corner of an edge seen from beyond it). ``recess_threshold``: a leaf this
+    far behind the wall face is taken to open away from the viewer.
+    """
+
+    depth_sigma_k: float = DEPTH_SIGMA_K
+    height_prior: float = 2.05
+    thickness_prior: float = 0.04
+    floor_z: float = 0.0
+    casing_depth: float = 0.015
+    recess_threshold: float = 0.035
+    min_step: float = 2.0  # Lab units per rectified pixel
+    handle_zone: tuple[float, float] = (0.75, 1.3)
+    standoff_prior: float = 0.06
+
+
+def _region_mask(det: Detection2D, shape: tuple[int, int]) -> np.ndarray:
+    h, w = shape
+    if det.mask is not None and det.mask.shape == shape and det.mask.any():
+        m = det.mask.astype(np.uint8)
+        bw, bh = det.x1 - det.x0, det.y1 - det.y0
+        k = max(3, int(0.08 * min(bw, bh)) | 1)
+        return cv2.erode(m, np.ones((k, k), np.uint8)).astype(bool)
+    m = np.zeros(shape, bool)
+    mx, my = 0.15 * (det.x1 - det.x0), 0.1 * (det.y1 - det.y0)
+    m[int(det.y0 + my) : int(np.ceil(det.y1 - my)), int(det.x0 + mx) : int(np.ceil(det.x1 - mx))] = True
+    return m
+
+
+def _fit_inverse_depth(xy: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Least squares ``w = a x + b y + c`` (w = 1/z, (x, y) = normalised image coords)."""
+    A = np.column_stack([xy, np.ones(len(w))])
+    coef, *_ = np.linalg.lstsq(A, w, rcond=None)
+    return coef
+
+
+def fit_leaf_plane(frame: RGBDFrame, region: np.ndarray, k: float = DEPTH_SIGMA_K, rng=None, stride: int = 3):
+    """The leaf's plane from depth inside ``region`` (H, W bool), or None.
+
+    A plane ``n . p = d`` in the optical frame has inverse depth linear in the
+    normalised image coordinates: ``1/z = (n . (x, y, 1)) / d``. With the sensor's
+    ``sigma_z = k z^2`` the inverse depth's noise is the constant ``k``, so ordinary least
+    squares on ``1/z`` is the maximum-likelihood fit (fitting 3-D points instead is
+    biased at oblique views: the noise runs along the rays, not the normal). RANSAC on
+    8x8 block means (noise k/8), then least squares on every ``stride``-th pixel inside
+    +-3k. Returns (world point, world normal towards the camera, inlier fraction).
+    """
+    K = frame.intrinsics
+    cloud = block_cloud(frame)
+    gh, gw = cloud.shape
+    small = cv2.resize(region.astype(np.uint8), (gw, gh), interpolation=cv2.INTER_NEAREST).astype(bool)
+    sel = small[cloud.ij[:, 0], cloud.ij[:, 1]] & (cloud.frac > 0.9)
+    if sel.sum() < 20:
+        return None
+    bi, bj = cloud.ij[sel, 0], cloud.ij[sel, 1]
+    bxy = np.stack([(bj * BLOCK + (BLOCK - 1) / 2 - K.cx) / K.fx, (bi * BLOCK + (BLOCK - 1) / 2 - K.cy) / K.fy], 1)
+    bw = 1.0 / cloud.z[sel]
+    rng = rng or np.random.default_rng(1)
+    n_b = len(bw)
+    idx = rng.integers(0, n_b, size=(100, 3))
+    A = np.concatenate([bxy[idx], np.ones((100, 3, 1))], axis=2)  # (K, 3, 3)
+    det = np.linalg.det(A)
+    good = np.abs(det) > 1e-9
+    if not good.any():
+        return None
+    coefs = np.linalg.solve(A[good], bw[idx[good]][..., None])[..., 0]  # (K, 3)
+    pred = bxy @ coefs[:, :2].T + coefs[:, 2]
+    tol_b = 3.0 * k / BLOCK + 0.002
+    counts = (np.abs(pred - bw[:, None]) < tol_b).sum(0)
+    coef = coefs[int(np.argmax(counts))]
+    inl = np.abs(bxy @ coef[:2] + coef[2] - bw) < tol_b
+    if inl.sum() < 10:
+        return None
+    coef = _fit_inverse_depth(bxy[inl], bw[inl])
+    d = frame.depth[::stride, ::stride]
+    ok = (d > 0) & region[::stride, ::stride]
+    v, u = np.nonzero(ok)
+    xy = np.stack([(u * stride - K.cx) / K.fx, (v * stride - K.cy) / K.fy], 1)
+    w = 1.0 / d[v, u]
+    if len(w) < 50:
+        return None
+    for _ in range(2):
+        inl = np.abs(xy @ coef[:2] + coef[2] - w) < 3.0 * k
+        coef = _fit_inverse_depth(xy[inl], w[inl])
+    norm = np.linalg.norm(coef)
+    n_cam, dist = coef / norm, 1.0 / norm  # n . p = dist, n pointing away from the camera
+    T = frame.T_world_camera
+    n_world = -(T[:3, :3] @ n_cam)
+    p_world = T[:3, :3] @ (n_cam * dist) + T[:3, 3]
+    return p_world, n_world, float(inl.mean())
+
+
+def estimate_door_from_detection(
+    frame: RGBDFrame, det: Detection2D, config: EstimatorConfig = EstimatorConfig()
+) -> DoorEstimate | None:
+    """Measure the door of ``det`` in ``frame`` (see the module docstring), or None
+    where its plane or edges cannot be found."""
+    K = frame.intrinsics
+    region = _region_mask(det, frame.depth.shape)
+    fit = fit_leaf_plane(frame, region, config.depth_sigma_k)
+    if fit is None:
+        return None
+    c, n, inlier_frac = fit
+    if abs(n[2]) > 0.2:  # far from vertical: not a door leaf
+        return None
+    cam = frame.T_world_camera[:3, 3]
+    pf = PlaneFrame.from_plane(c, n, cam)
+    D_cam = float(np.dot(cam - pf.origin, pf.normal))
+    s_cam = float(np.dot(cam - pf.origin, pf.right))
+    fz = config.floor_z
+
+    # The detection's extent on the plane.
+    bu = np.array([det.x0, det.x1, det.x1, det.x0]) - 0.5
+    bv = np.array([det.y0, det.y0, det.y1, det.y1]) - 0.5
+    sz = pf.intersect_pixels(frame, bu, bv)
+    if not np.all(np.isfinite(sz)):
+        return None
+    s_lo, s_hi = float(sz[:, 0].min()), float(sz[:, 0].max())
+    z_lo, z_hi = float(sz[:, 1].min()), float(sz[:, 1].max())
+    if not 0.2 < s_hi - s_lo < 3.0:
+        return None
+    res = float(np.clip(D_cam / K.fx, 0.002, 0.006))  # about one image pixel
+
+    # Vertical edges: a strip fine in s, coarse in z, over the leaf's middle heights.
+    band_top = min(z_hi - 0.1, fz + 1.9)
+    band_bot = max(z_lo + 0.1, fz + 0.15)
+    if band_top - band_bot < 0.2:
+        return None
+    S0, S1 = s_lo - 0.15, s_hi + 0.15
+    strip, ok, _ = rectify(frame, pf, S0, S1, band_bot, band_top, (res, 0.02))
+    prof = np.median(to_lab(strip), axis=0)
+    col_ok = ok.mean(0) > 0.9
+    s_of = lambda c_: S0 + c_ * res
+    col = lambda s_: int(round((s_ - S0) / res))
+    c_mid = col((s_lo + s_hi) / 2)
+    left = first_step(prof, c_mid, max(col(s_lo - 0.12), 1), config.min_step)
+    right = first_step(prof, c_mid, min(col(s_hi + 0.12), len(prof) - 2), config.min_step)
+    if left is None or right is None:
+        return None
+    (cl, gl), (cr, gr) = left, right
+    # A step where the image ends is the border, not the leaf's edge.
+    border_l = not col_ok[max(int(cl) - 3, 0)]
+    border_r = not col_ok[min(int(cr) + 3, len(col_ok) - 1)]
+    sL, sR = s_of(cl), s_of(cr)
+
+    # Recess of the leaf behind the wall face: the wall beside the casing (block means).
+    cloud = block_cloud(frame)
+    q = pf.to_plane(cloud.p_world)
+    ring = (
+        (q[:, 1] > fz + 0.3) & (q[:, 1] < fz + 1.8) & (np.abs(q[:, 2]) < 0.25) & (cloud.frac > 0.9)
+        & (((q[:, 0] < sL - 0.12) & (q[:, 0] > sL - 0.6)) | ((q[:, 0] > sR + 0.12) & (q[:, 0] < sR + 0.6)))
+    )
+    opens_towards, opens_conf, recess = None, 0.0, 0.0
+    if ring.sum() >= 8:
+        recess = float(np.median(q[ring, 2]))
+        opens_towards = bool(recess < config.recess_threshold)
+        opens_conf = float(np.clip(abs(recess - config.recess_threshold) / config.recess_threshold, 0.0, 1.0))
+
+    # An edge seen from beyond it (sideways) shows the trim's front corner instead.
+    occ = max(recess, 0.0) + config.casing_depth
+    if s_cam > sR and D_cam > occ:
+        sR -= (sR - s_cam) * occ / D_cam
+    if s_cam < sL and D_cam > occ:
+        sL -= (sL - s_cam) * occ / D_cam
+    width = sR - sL
+    if not 0.3 < width < 2.0:
+        return None
+
+    # Top edge: a strip fine in z, coarse in s, over the leaf's middle columns.
+    height_measured = False
+    z_top = fz + config.height_prior - 0.005
+    if z_hi > fz + 1.75:
+        Zt0, Zt1 = fz + 1.6, min(z_hi + 0.15, fz + 2.8)
+        m = 0.2 * width
+        tstrip, tok, _ = rectify(frame, pf, sL + m, sR - m, Zt0, Zt1, (0.02, res))
+        rprof = np.median(to_lab(tstrip), axis=1)
+        row_ok = tok.mean(1) > 0.9
+        top = first_step(rprof, len(rprof) - 1, 0, config.min_step)
+        if top is not None and row_ok[max(int(top[0]) - 3, 0)]:
+            z_top = Zt1 - top[0] * res
+            height_measured = True
+    z_bot = fz + 0.005  # the leaf stands on the floor (its bottom is rarely in view)
+    height = z_top - z_bot + 0.01
+    z_mid = (z_top + z_bot) / 2
+    center = pf.to_world((sL + sR) / 2, z_mid)
+    edges = pf.to_world(np.array([sL, sR]), np.array([z_mid, z_mid]))
+    n_open = pf.normal if opens_towards is not False else -pf.normal
+
+    # Handle: a compact blob at handle height whose colour is not the leaf's.
+    blob = _find_handle_blob(frame, pf, sL, sR, res, config)
+    hinge_index = hinge_side = hinge_point = handle = None
+    hinge_conf = 0.0
+    if blob is not None:
+        s_h, z_h, length, blob_conf = blob
+        hinge_index = 0 if s_h - sL > sR - s_h else 1
+        asym = abs((s_h - sL) - (sR - s_h)) / width
+        hinge_conf = float(np.clip(blob_conf * asym / 0.3, 0.0, 1.0))
+        s_hinge = sL if hinge_index == 0 else sR
+        d_face = 0.0 if opens_towards is not False else -config.thickness_prior
+        hinge_point = pf.to_world(s_hinge, z_h, d_face)
+        hinge_side = "left" if np.dot(hinge_point - center, np.cross(n_open, Z_UP)) > 0 else "right"
+        handle = HandleEstimate(
+            grasp_point=pf.to_world(s_h, z_h, config.standoff_prior),  # standoff unseen from afar
+            lever_direction=pf.right * (1.0 if s_hinge > s_h else -1.0),
+            length=float(np.clip(length, 0.02, 0.5)),
+            standoff=config.standoff_prior,
+            confidence=float(0.3 * blob_conf),
+        )
+
+    touches = bool(det.x0 <= 1 or det.x1 >= K.width - 1 or border_l or border_r)
+    edge_conf = float(np.clip(min(gl, gr) / 10.0, 0.0, 1.0)) * (0.3 if (border_l or border_r) else 1.0)
+    return DoorEstimate(
+        center=center,
+        normal=n_open,
+        width=float(width),
+        height=float(height),
+        edges=edges,
+        opens_towards_viewer=opens_towards,
+        hinge_index=hinge_index,
+        hinge_side=hinge_side,
+        hinge_point=hinge_point,
+        handle=handle,
+        height_measured=height_measured,
+        touches_border=touches,
+        recess=recess,
+        center_confidence=float(edge_conf * (1.0 if height_measured else 0.6)),
+        normal_confidence=float(np.clip(inlier_frac, 0.0, 1.0)),
+        width_confidence=edge_conf,
+        height_confidence=1.0 if height_measured else 0.0,
+        opens_confidence=opens_conf,
+        hinge_confidence=hinge_conf,
+        detection_score=float(det.score),
+        camera_position=cam.copy(),
+        hinge_axis=pf.up,
+    )
+
+
+def _find_handle_blob(frame: RGBDFrame, pf: PlaneFrame, sL: float, sR: float, res: float, config: EstimatorConfig):
+    """(s, z, length, confidence) of the lever seen as a colour blob on the leaf at
+    handle height, or None."""
+    z0, z1 = config.handle_zone
+    S0, S1 = sL + 0.02, sR - 0.02
+    img, ok, _ = rectify(frame, pf, S0, S1, z0, z1, res)
+    if ok.mean() < 0.5:
+        return None
+    lab = to_lab(img)
+    ref = np.median(lab[::2], axis=0)[None]  # per column: the leaf (the lever is a few rows)
+    dist = np.linalg.norm(lab - ref, axis=2)
+    thr = max(6.0, 4.0 * float(np.median(dist[ok])))
+    mask = ((dist > thr) & ok).astype(np.uint8)
+    n, lbl, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    best, best_score = None, 0.0
+    for k in range(1, n):
+        x, y, w, h, area = stats[k]
+        wm, hm = w * res, h * res
+        if wm < 0.04 or wm > 0.35 or hm > 0.12 or area * res * res < 2e-4:
+            continue
+        score = area * min(1.0, wm / max(hm, res) / 2)
+        if score > best_score:
+            best, best_score = k, score
+    if best is None:
+        return None
+    x, y, w, h, area = stats[best]
+    ys, _ = np.nonzero(lbl[y : y + h, x : x + w] == best)
+    s_c = S0 + (x + (w - 1) / 2) * res
+    z_c = z1 - (y + float(np.median(ys))) * res
+    conf = float(np.clip(area * res * res / 0.002, 0.2, 1.0))
+    return s_c, z_c, w * res, conf
+
+
+def estimate_handle(
+    frame: RGBDFrame,
+    door: DoorEstimate,
+    *,
+    zone: tuple[float, float] = (0.7, 1.35),
+    proud: tuple[float, float] = (0.03, 0.12),
+    k: float = DEPTH_SIGMA_K,
+) -> HandleEstimate | None:
+    """The lever handle measured close up (0.5-1.5 m) from depth, given the door.
+
+    The door estimate only says where to look: the leaf's plane is refitted locally (the
+    inverse-depth fit of :func:`fit_leaf_plane`, handle points fall out as outliers).
+    The lever is the largest lever-shaped connected set of pixels standing ``proud`` m in
+    front of that plane at heights ``zone`` m within the leaf, on the 5x5 normalised
+    box-filtered distance (noise /5; dropouts left out rather than read as 0). Its axis
+    is the principal direction of the points in the leaf's plane; the grasp point is the
+    middle of their extent along it (the bar runs from spindle to free end; the
+    spindle's neck hides behind it), at the bar axis's depth: the visible half-cylinder's
+    mean distance is ``pi/4 r`` in front of the axis, with ``r`` from the bar's apparent
+    thickness. The lever points away from the leaf's nearer vertical edge (the latch
+    edge). None if no lever-shaped blob is found.
+    """
+    K = frame.intrinsics
+    T = frame.T_world_camera
+    cam = T[:3, 3]
+    pf = PlaneFrame.from_plane(door.center, door.normal_to_viewer, cam)
+    sL, sR = sorted(pf.to_plane(door.edges)[:, 0])
+    corners = pf.to_world(np.array([sL, sR, sR, sL]), np.array([zone[1], zone[1], zone[0], zone[0]]), 0.05)
+    p_cam = (corners - cam) @ T[:3, :3]
+    if np.any(p_cam[:, 2] <= 0.1):
+        return None
+    uv = K.project(p_cam)
+    u0, v0 = np.floor(np.clip(uv.min(0) - 10, 0, [K.width - 1, K.height - 1])).astype(int)
+    u1, v1 = np.ceil(np.clip(uv.max(0) + 10, 0, [K.width, K.height])).astype(int)
+    if u1 - u0 < 10 or v1 - v0 < 10:
+        return None
+    dist = float(np.median(p_cam[:, 2]))
+    stride = 2 if dist < 1.0 else 1  # the bar stays >= 8 samples thick
+    region = np.zeros(frame.depth.shape, bool)
+    region[v0:v1, u0:u1] = True
+    fit = fit_leaf_plane(frame, region, k, stride=2 * stride)
+    if fit is None:
+        return None
+    pf = PlaneFrame.from_plane(fit[0], fit[1], cam)
+    sL, sR = sorted(pf.to_plane(door.edges)[:, 0])
+
+    depth = frame.depth[v0:v1:stride, u0:u1:stride]
+    vv, uu = np.mgrid[v0:v1:stride, u0:u1:stride]
+    ok = depth > 0
+    q = np.zeros(depth.shape + (3,))
+    q[ok] = pf.to_plane(K.backproject(uu[ok], vv[ok], depth[ok]) @ T[:3, :3].T + cam)
+    okf = ok.astype(np.float32)
+    num = cv2.boxFilter((q[:, :, 2] * okf).astype(np.float32), -1, (5, 5), normalize=False)
+    den = cv2.boxFilter(okf, -1, (5, 5), normalize=False)
+    d_smooth = np.where(den >= 5, num / np.maximum(den, 1), 0.0)
+    cand = ok & (d_smooth > proud[0]) & (d_smooth < proud[1])
+    cand &= (q[:, :, 1] > zone[0]) & (q[:, :, 1] < zone[1]) & (q[:, :, 0] > sL - 0.02) & (q[:, :, 0] < sR + 0.02)
+    n_lbl, lbl, stats, _ = cv2.connectedComponentsWithStats(cand.astype(np.uint8), connectivity=8)
+    best = 0
+    for j in np.argsort(-stats[1:, cv2.CC_STAT_AREA])[:5] + 1:
+        if stats[j, cv2.CC_STAT_AREA] < 15:
+            break
+        x, y, w, h = stats[j, :4]
+        qs = q[y : y + h, x : x + w][lbl[y : y + h, x : x + w] == j]
+        ext = np.ptp(qs[:, :2], axis=0)
+        if 0.04 < ext.max() < 0.4 and ext.min() < 0.08:
+            best = j
+            break
+    if best == 0:
+        return None
+    blob = lbl == best
+    qs = q[blob]
+    core = cv2.erode(blob.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & ok
+    d_mean = float(np.mean(q[core, 2])) if core.sum() >= 10 else float(np.mean(qs[:, 2]))
+    sz = qs[:, :2]
+    mu = np.median(sz, axis=0)
+    _, vecs = np.linalg.eigh(np.cov((sz - mu).T))
+    axis, normal2 = vecs[:, 1], vecs[:, 0]
+    t = (sz - mu) @ axis
+    perp = (sz - mu) @ normal2
+    t_lo, t_hi = np.percentile(t, [1.0, 99.0])
+    radius = float(np.clip(np.sqrt(3.0) * np.std(perp), 0.004, 0.03))
+    length = float(t_hi - t_lo)
+    mid = mu + axis * (t_lo + t_hi) / 2 + normal2 * float(np.median(perp))
+    d_axis = d_mean - np.pi / 4 * radius
+    grasp = pf.to_world(mid[0], mid[1], d_axis)
+    # The lever points away from the latch edge, the leaf's edge nearer to it.
+    to_free = -1.0 if (mid[0] - sL) > (sR - mid[0]) else 1.0
+    if np.sign(axis[0]) != to_free:
+        axis = -axis
+    direction = pf.right * axis[0] + pf.up * axis[1]
+    direction /= np.linalg.norm(direction)
+    area = int(blob.sum())
+    conf = float(np.clip(area / 150.0, 0.1, 1.0) * np.clip(1.0 - abs(length - 0.13) / 0.2, 0.2, 1.0))
+    return HandleEstimate(grasp_point=grasp, lever_direction=direction, length=max(length, 0.01), standoff=float(d_axis), confidence=conf)
+
+
+def estimate_door(frame: RGBDFrame, detector: Detector | None = None, config: EstimatorConfig = EstimatorConfig()) -> DoorEstimate | None:
+    """Detect and measure the best door in ``frame``; None if there is none.
+
+    ``detector`` defaults to :class:`dora_bt.perception.geometric.GeometricDoorDetector`.
+    """
+    if detector is None:
+        from .geometric import GeometricDoorDetector
+
+        detector = _default_detector()
+    for det in detector.detect(frame):
+        if det.label != "door":
+            continue
+        est = estimate_door_from_detection(frame, det, config)
+        if est is not None:
+            return est
+    return None
+
+
+_DEFAULT = None
+
+
+def _default_detector():
+    global _DEFAULT
+    if _DEFAULT is None:
+        from .geometric import GeometricDoorDetector
+
+        _DEFAULT = GeometricDoorDetector()
+    return _DEFAULT

@@ -1,0 +1,271 @@
+"""The default door detector: geometric RGB-D, no learned weights.
+
+A door leaf is a colour-homogeneous rectangle, 0.6-1.3 m wide and 1.8-2.4 m tall,
+standing on the floor in (or a few cm behind) a vertical plane, bounded by colour steps
+(the casing around it). The detector looks for exactly that:
+
+1. **Vertical planes.** Depth is averaged over 8x8 blocks (noise /8); sequential RANSAC
+   on the block means, constrained to planes containing the world's z axis (a 2-point
+   line fit in x-y), finds up to ``max_planes`` walls, each with ``min_plane_blocks``
+   supporting blocks or more.
+2. **Rectification.** Each wall's part of the image is warped onto the wall at
+   ``resolution`` m per pixel, in metric (s along the wall, z up), where a door is an
+   axis-aligned rectangle at any viewing angle. Pixels whose depth is far from the wall
+   (furniture in front of it, an open doorway behind) are masked out.
+3. **Regions.** Colour steps (Sobel on Lab) cut the rectified wall into regions; each
+   region is tested as a leaf: its width, its top (a real edge at door height, or cut
+   by the image's top), its bottom (near the floor, or cut by the image's bottom),
+   straight vertical sides, a nearly full bounding box, at least one side that is a
+   real edge (not the image border).
+
+The score says how door-like the region is (1 = every test passes with margin). The
+mask of each :class:`Detection2D` is the leaf's quadrilateral in the image.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..interface import RGBDFrame
+from .detection import Detection2D
+from .estimation import DEPTH_SIGMA_K, BLOCK, PlaneFrame, block_cloud, depth_sigma, rectify, ransac_plane, to_lab
+
+
+@dataclass(frozen=True)
+class DoorCandidate:
+    """A leaf found on a wall plane: its plane and extent in plane coordinates (m)."""
+
+    plane: PlaneFrame
+    s0: float
+    s1: float
+    z0: float
+    z1: float
+    top_seen: bool
+    bottom_seen: bool
+    left_seen: bool
+    right_seen: bool
+    score: float
+
+
+class GeometricDoorDetector:
+    """Finds door leaves in RGB-D frames by geometry and colour (see the module docstring).
+
+    Lengths in m. ``max_range``: ignore depth beyond this. ``edge_step``: Lab step per
+    rectified pixel (Sobel response / 4) that separates regions.
+    """
+
+    def __init__(
+        self,
+        *,
+        width_range: tuple[float, float] = (0.6, 1.3),
+        top_range: tuple[float, float] = (1.8, 2.4),
+        resolution: float = 0.01,
+        max_planes: int = 3,
+        min_plane_blocks: int = 250,
+        max_range: float = 5.5,
+        edge_step: float = 2.5,
+        min_score: float = 0.3,
+        floor_z: float = 0.0,
+        depth_sigma_k: float = DEPTH_SIGMA_K,
+        seed: int = 0,
+    ):
+        self.width_range = width_range
+        self.top_range = top_range
+        self.resolution = resolution
+        self.max_planes = max_planes
+        self.min_plane_blocks = min_plane_blocks
+        self.max_range = max_range
+        self.edge_step = edge_step
+        self.min_score = min_score
+        self.floor_z = floor_z
+        self.depth_sigma_k = depth_sigma_k
+        self.seed = seed
+
+    # -- Detector protocol ---------------------------------------------------------
+    def detect(self, frame: RGBDFrame) -> list[Detection2D]:
+        """Door leaves in ``frame``, best score first (label 'door', with masks)."""
+        out = []
+        for cand in self.candidates(frame):
+            det = self._to_detection(frame, cand)
+            if det is not None:
+                out.append(det)
+        out.sort(key=lambda d: -d.score)
+        return out
+
+    # -- steps -------------------------------------------------------------------
+    def planes(self, frame: RGBDFrame) -> list[tuple[PlaneFrame, np.ndarray]]:
+        """Vertical planes in view: (plane frame, their blocks' plane coordinates)."""
+        cloud = block_cloud(frame)
+        p, z = cloud.p_world, cloud.z
+        keep = (cloud.frac > 0.6) & (z < self.max_range) & (p[:, 2] > self.floor_z + 0.15) & (p[:, 2] < self.floor_z + 2.7)
+        p, z = p[keep], z[keep]
+        cam = frame.T_world_camera[:3, 3]
+        rng = np.random.default_rng(self.seed)
+        out = []
+        for _ in range(self.max_planes):
+            if len(p) < self.min_plane_blocks:
+                break
+            tol = 3.0 * depth_sigma(z, self.depth_sigma_k) / BLOCK + 0.02
+            fit = ransac_plane(p, tol, iterations=150, rng=rng, vertical=True)
+            if fit is None or fit[2].sum() < self.min_plane_blocks:
+                break
+            c, n, inl = fit
+            pf = PlaneFrame.from_plane(c, n, cam)
+            out.append((pf, pf.to_plane(p[inl])))
+            # Remove the wall with a generous band: a recessed leaf belongs to it.
+            near = np.abs((p - c) @ pf.normal) < np.maximum(tol, 0.12)
+            p, z = p[~near], z[~near]
+        return out
+
+    def candidates(self, frame: RGBDFrame) -> list[DoorCandidate]:
+        out = []
+        for pf, q in self.planes(frame):
+            out.extend(self._leaves_on(frame, pf, q))
+        return out
+
+    def _leaves_on(self, frame: RGBDFrame, pf: PlaneFrame, q: np.ndarray) -> list[DoorCandidate]:
+        res = self.resolution
+        s0, s1 = np.percentile(q[:, 0], [0.5, 99.5])
+        s0, s1 = s0 - 0.1, s1 + 0.1
+        if s1 - s0 > 8.0:
+            mid = np.median(q[:, 0])
+            s0, s1 = max(s0, mid - 4.0), min(s1, mid + 4.0)
+        z0, z1 = self.floor_z - 0.05, self.floor_z + 2.65
+        img, inside, H = rectify(frame, pf, s0, s1, z0, z1, res)
+        hr, wr = inside.shape
+        # Depth consistency with the wall, from the block means (cheap, noise /8).
+        near = self._near_wall_mask(frame, pf)
+        S = np.array([[1.0 / BLOCK, 0, -(BLOCK - 1) / (2 * BLOCK)], [0, 1.0 / BLOCK, -(BLOCK - 1) / (2 * BLOCK)], [0, 0, 1]])
+        near_r = cv2.warpPerspective(near, S @ H, (wr, hr), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP, borderValue=0)
+        valid = inside & (near_r > 0)
+        lab = to_lab(img)
+        g = np.zeros((hr, wr), np.float32)
+        for ch in range(3):
+            gx = cv2.Sobel(lab[:, :, ch], cv2.CV_32F, 1, 0, ksize=3)
+            gy = cv2.Sobel(lab[:, :, ch], cv2.CV_32F, 0, 1, ksize=3)
+            g = np.maximum(g, np.sqrt(gx * gx + gy * gy))
+        edge = g > 4.0 * self.edge_step
+        flat = (valid & ~edge).astype(np.uint8)
+        n, lbl, stats, _ = cv2.connectedComponentsWithStats(flat, connectivity=4)
+        cands = []
+        w_lo, w_hi = self.width_range
+        for k in range(1, n):
+            x, y, w, h, area = stats[k]
+            wm, hm = w * res, h * res
+            if not (w_lo <= wm <= w_hi) or hm < 1.0 or area < 0.5 * w * h:
+                continue
+            cand = self._check_leaf(pf, lbl == k, valid, x, y, w, h, area, s0, z1)
+            if cand is not None and cand.score >= self.min_score:
+                cands.append(cand)
+        return cands
+
+    def _near_wall_mask(self, frame: RGBDFrame, pf: PlaneFrame) -> np.ndarray:
+        cloud = block_cloud(frame)
+        d = (cloud.p_world - pf.origin) @ pf.normal
+        ok = (np.abs(d) < 0.15) & (cloud.z < self.max_range)
+        m = np.zeros(cloud.shape, np.uint8)
+        m[cloud.ij[ok, 0], cloud.ij[ok, 1]] = 1
+        return m
+
+    def _check_leaf(self, pf, comp, valid, x, y, w, h, area, s0, z1) -> DoorCandidate | None:
+        res = self.resolution
+        hr, wr = comp.shape
+        z_top, z_bot = z1 - y * res, z1 - (y + h - 1) * res
+        # Straight sides: per-row first/last columns of the region (rows in its middle).
+        rows = np.arange(y + h // 6, y + h - h // 6)
+        sub = comp[rows, x : x + w]
+        has = sub.any(1)
+        if has.mean() < 0.9:
+            return None
+        first = np.argmax(sub, axis=1)[has]
+        last = w - 1 - np.argmax(sub[:, ::-1], axis=1)[has]
+        if np.percentile(np.abs(first - np.median(first)), 90) * res > 0.03:
+            return None
+        if np.percentile(np.abs(last - np.median(last)), 90) * res > 0.03:
+            return None
+        fill = area / max(valid[y : y + h, x : x + w].sum(), 1)
+        if fill < 0.85:
+            return None
+
+        def seen(r0, r1, c0, c1):
+            r0, r1, c0, c1 = max(r0, 0), min(r1, hr), max(c0, 0), min(c1, wr)
+            if r1 <= r0 or c1 <= c0:
+                return False
+            return valid[r0:r1, c0:c1].mean() > 0.8
+
+        pad = max(2, int(round(0.02 / res)))
+        span = max(3, int(round(0.08 / res)))
+        mid_rows = (y + h // 4, y + h - h // 4)
+        mid_cols = (x + w // 4, x + w - w // 4)
+        left = seen(*mid_rows, x - pad - span, x - pad)
+        right = seen(*mid_rows, x + w + pad, x + w + pad + span)
+        top = seen(y - pad - span, y - pad, *mid_cols)
+        bottom = seen(y + h + pad, y + h + pad + span, *mid_cols)
+        if not (left or right):
+            return None
+        handle = self._has_handle(comp, valid, x, y, w, h, z1)
+        # A region cut by the image on one side and at the top could be the wall beside a
+        # casing as well as a leaf: only a handle tells them apart.
+        if not (left and right) and not top and not handle:
+            return None
+        t_lo, t_hi = self.top_range
+        if top:
+            if not t_lo <= z_top + self.floor_z <= t_hi:
+                return None
+        elif z_top < self.floor_z + 1.5:
+            return None
+        if bottom and z_bot > self.floor_z + 0.2:
+            return None
+        # Score: fill, straightness, how much of the outline is a real edge, visible height.
+        outline = (left + right + top + handle) / 4.0
+        vis = min(1.0, (z_top - max(z_bot, self.floor_z)) / 1.6)
+        score = float(np.clip((fill - 0.8) / 0.15, 0, 1) * (0.4 + 0.6 * outline) * vis)
+        return DoorCandidate(
+            plane=pf,
+            s0=s0 + x * res,
+            s1=s0 + (x + w) * res,
+            z0=max(z_bot, self.floor_z) if bottom else z_bot,
+            z1=z_top,
+            top_seen=top,
+            bottom_seen=bottom,
+            left_seen=left,
+            right_seen=right,
+            score=score,
+        )
+
+    def _has_handle(self, comp, valid, x, y, w, h, z1) -> bool:
+        """Whether the region has a lever-sized hole at handle height (0.7-1.35 m)."""
+        res = self.resolution
+        r0 = max(y, int((z1 - (self.floor_z + 1.35)) / res))
+        r1 = min(y + h, int((z1 - (self.floor_z + 0.7)) / res))
+        m = max(2, int(0.02 / res))
+        if r1 - r0 < 3 or w <= 2 * m:
+            return False
+        hole = (~comp[r0:r1, x + m : x + w - m] & valid[r0:r1, x + m : x + w - m]).astype(np.uint8)
+        n, _, stats, _ = cv2.connectedComponentsWithStats(hole, connectivity=8)
+        for k in range(1, n):
+            bx, by, bw, bh, area = stats[k]
+            if 0.04 <= bw * res <= 0.3 and bh * res <= 0.12 and area * res * res >= 6e-4:
+                return True
+        return False
+
+    def _to_detection(self, frame: RGBDFrame, cand: DoorCandidate) -> Detection2D | None:
+        K = frame.intrinsics
+        corners = cand.plane.to_world(
+            np.array([cand.s0, cand.s1, cand.s1, cand.s0]), np.array([cand.z1, cand.z1, cand.z0, cand.z0])
+        )
+        T = frame.T_world_camera
+        p_cam = (corners - T[:3, 3]) @ T[:3, :3]
+        if np.any(p_cam[:, 2] <= 0.05):
+            return None
+        uv = K.project(p_cam) + 0.5  # pixel centres -> continuous box coordinates
+        mask = np.zeros((K.height, K.width), np.uint8)
+        cv2.fillConvexPoly(mask, np.round(uv - 0.5).astype(np.int32), 1)
+        if not mask.any():
+            return None
+        x0, y0 = np.clip(uv.min(0), 0, [K.width, K.height])
+        x1, y1 = np.clip(uv.max(0), 0, [K.width, K.height])
+        return Detection2D("door", float(cand.score), float(x0), float(y0), float(x1), float(y1), mask.astype(bool))

@@ -1,0 +1,128 @@
+"""Door-opening skills on the real simulation (MuJoCo physics, mink IK, noisy F/T).
+
+The robot gets a :class:`DoorTarget` built from the true door with a controlled error
+in the hinge estimate (perception is not under test here); success is judged on the
+simulator's truth.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dora_bt.control import AdaptiveConfig
+from dora_bt.skills import (
+    AdaptiveOpen,
+    DoorTarget,
+    Grasp,
+    MoveHand,
+    SkillResult,
+    open_door_sequence,
+    run_skill,
+    standoff_base_pose,
+)
+from dora_bt.world import DoorSpec, World, build_scene
+
+
+def _world(opens: str, **spec) -> World:
+    return World(build_scene("workshop", door=DoorSpec(opens=opens, hinge="left", width=0.9, **spec)), seed=0)
+
+
+def _target(world: World, hinge_offset_frac: float = 0.0) -> tuple[DoorTarget, DoorTarget]:
+    """(target with the hinge estimate moved along the door by the given fraction of
+    the handle-hinge radius, the true target)."""
+    d = world.truth.door()
+    along = d.handle_point - d.hinge_point
+    along[2] = 0.0
+    radius = float(np.linalg.norm(along))
+    spec = world.scene.door.spec
+    true = DoorTarget(d.handle_point, d.lever_direction, d.normal, d.hinge_point, d.opens, spec.handle_length)
+    est = DoorTarget(d.handle_point, d.lever_direction, d.normal, d.hinge_point + along / radius * hinge_offset_frac * radius,
+                     d.opens, spec.handle_length)
+    return est, true
+
+
+def _open(world: World, hinge_offset_frac: float, **kwargs):
+    est, true = _target(world, hinge_offset_frac)
+    world.reset(base_pose=standoff_base_pose(true))
+    peak = [0.0]
+
+    def track(skill, result):
+        peak[0] = max(peak[0], math.degrees(world.truth.door().angle))
+
+    return open_door_sequence(world.robot, est, on_poll=track, **kwargs), peak[0]
+
+
+def test_skill_result_rejects_unknown_status():
+    with pytest.raises(Exception):
+        SkillResult("done")
+
+
+def test_target_poses_follow_the_grasp_frame_convention():
+    t = DoorTarget(np.array([0.3, 3.94, 1.0]), np.array([-1.0, 0, 0]), np.array([0, -1.0, 0]),
+                   np.array([-0.45, 4.0, 1.0]), "pull", 0.13)
+    T = t.grasp_pose()
+    np.testing.assert_allclose(T[:3, 2], [0, 1, 0], atol=1e-12)  # approach into the door
+    np.testing.assert_allclose(T[:3, 1], [0, 0, -1], atol=1e-12)  # fingers close vertically
+    np.testing.assert_allclose(t.spindle_world, [0.365, 3.94, 1.0], atol=1e-12)
+    np.testing.assert_allclose(t.pregrasp_pose(0.15)[:3, 3], [0.3, 3.79, 1.0], atol=1e-12)
+
+
+def test_pull_door_opens_from_a_20_percent_hinge_offset():
+    world = _world("pull")
+    seq, peak_deg = _open(world, 0.2)
+    assert seq.success, seq.steps
+    assert math.degrees(world.truth.door().angle) >= 90.0
+    opener = seq.skill("adaptive_open")
+    assert max(opener.trace.force_norm) < 60.0
+    assert opener.trace.t[-1] - opener.t_pull_start < 20.0
+
+
+def test_push_door_opens_and_the_base_follows_into_the_doorway():
+    world = _world("push")
+    seq, _ = _open(world, -0.1)
+    assert seq.success, seq.steps
+    assert math.degrees(world.truth.door().angle) >= 90.0
+    # the base drove towards the wall (y 4.0 - 4.12) from 3.17 m
+    assert world.truth.base_pose()[1] > 3.5
+
+
+def test_latch_that_does_not_release_trips_the_force_limit_and_the_arm_lets_go():
+    # The lock's lever must turn 0.7 rad; the robot presses 0.5 rad, so the bolt stays in.
+    world = _world("pull", release_angle=0.7)
+    # The friction grasp slips along the approach axis at about 38 N, hence a 30 N limit.
+    seq, peak_deg = _open(world, 0.0, force_limit=30.0)
+    assert not seq.success
+    assert seq.failed_step == "adaptive_open"
+    opener = seq.skill("adaptive_open")
+    assert opener.fault_kind == "force_limit", seq.steps
+    assert peak_deg < 2.0 and world.truth.door().latch_engaged
+    robot = world.robot
+    assert robot.gripper_width() > 0.05  # fingers open
+    assert np.linalg.norm(robot.hand_pose()[:3, 3] - world.truth.door().handle_point) > 0.08  # backed off
+
+
+def test_grasp_on_empty_air_reports_a_miss():
+    world = _world("pull")
+    robot = world.robot
+    T = robot.hand_pose()
+    robot.command_gripper(0.11)
+    assert run_skill(robot, MoveHand(T, tol_m=0.01)).status == "success"
+    grasp = Grasp()
+    result = run_skill(robot, grasp)
+    assert result.status == "failure" and "missed" in result.message
+    assert grasp.grasp_width < 0.005
+
+
+def test_adaptive_open_validates_its_inputs():
+    t = DoorTarget(np.array([0.3, 3.94, 1.0]), np.array([-1.0, 0, 0]), np.array([0, -1.0, 0]),
+                   np.array([-0.45, 4.0, 1.0]), "pull")
+    with pytest.raises(Exception):
+        AdaptiveOpen(t, force_limit=0.0)
+    with pytest.raises(Exception):
+        AdaptiveOpen(t, base="teleport")
+    with pytest.raises(Exception):
+        DoorTarget(t.p_handle_world, t.lever_dir_world, t.n_open_world, t.p_hinge_world, "slide")
+    assert AdaptiveOpen(t, config=AdaptiveConfig(force_feedback=False)).config.force_feedback is False

@@ -1,0 +1,234 @@
+"""Perception on real rendered frames with the sensor noise on.
+
+Scenes are built once per module; each test resets the world to the base pose it needs.
+The ground truth is used only to place the robot where a test says and to score.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from dora_bt.errors import InvalidSpec
+from dora_bt.perception import (
+    DoorEstimate,
+    GeometricDoorDetector,
+    HandleEstimate,
+    check_view,
+    estimate_door,
+    estimate_door_from_detection,
+    estimate_handle,
+    fuse_door_estimates,
+    propose_base_pose,
+)
+from dora_bt.world import DoorSpec, World, build_scene
+
+CENTER_TOL = 0.03  # m
+NORMAL_TOL = 2.0  # deg
+WIDTH_TOL = 0.03  # m
+HINGE_TOL = 0.03  # m
+HANDLE_TOL = 0.015  # m
+
+
+def _angle_deg(a, b) -> float:
+    return float(np.degrees(np.arccos(np.clip(np.dot(a, b), -1.0, 1.0))))
+
+
+def _world(name="workshop", **kwargs) -> World:
+    return World(build_scene(name, **kwargs), seed=0)
+
+
+@pytest.fixture(scope="module")
+def workshop() -> World:
+    return _world()
+
+
+@pytest.fixture(scope="module")
+def detector() -> GeometricDoorDetector:
+    return GeometricDoorDetector()
+
+
+def _look(world: World, pose):
+    world.reset(base_pose=pose)
+    return world.robot.rgbd()
+
+
+def _facing(world: World, distance: float, lateral: float = 0.0, yaw_offset: float = 0.0, index: int = 0):
+    """Base pose ``distance`` m in front of door ``index`` (on the robot's side),
+    ``lateral`` m to the side, turned to face the leaf's centre plus ``yaw_offset``."""
+    truth = world.truth.door(index)
+    n = truth.normal if truth.opens == "pull" else -truth.normal
+    side = np.cross([0.0, 0.0, 1.0], n)
+    xy = truth.center[:2] + n[:2] * distance + side[:2] * lateral
+    to = truth.center[:2] - xy
+    return float(xy[0]), float(xy[1]), float(np.arctan2(to[1], to[0]) + yaw_offset)
+
+
+def _assert_door(est: DoorEstimate, truth, center_tol=CENTER_TOL):
+    assert est is not None
+    assert np.linalg.norm(est.center - truth.center) < center_tol
+    assert _angle_deg(est.normal, truth.normal) < NORMAL_TOL
+    assert abs(est.width - truth.width) < WIDTH_TOL
+
+
+def test_facing_the_door_at_3m(workshop):
+    frame = _look(workshop, workshop.scene.start)
+    truth = workshop.truth.door()
+    est = estimate_door(frame)
+    _assert_door(est, truth)
+    assert est.height_measured and abs(est.height - truth.height) < 0.03
+    assert est.opens == "pull" and est.hinge_side == "left"
+    assert np.linalg.norm(est.hinge_point - truth.hinge_point) < HINGE_TOL
+    # The edges, hinge edge and latch edge, at the leaf's mid-height.
+    assert np.linalg.norm(est.hinge_edge - truth.edges[0]) < HINGE_TOL
+    assert np.linalg.norm(est.latch_edge - truth.edges[1]) < HINGE_TOL
+    assert check_view(frame, est, base_pose=workshop.scene.start).trusted
+
+
+def test_oblique_view_and_lateral_offset(workshop, detector):
+    pose = _facing(workshop, 3.0, lateral=1.5)  # ~27 deg off the door's normal
+    frame = _look(workshop, pose)
+    dets = detector.detect(frame)
+    assert len(dets) == 1
+    est = estimate_door_from_detection(frame, dets[0])
+    _assert_door(est, workshop.truth.door())
+    view = check_view(frame, est, dets[0], base_pose=pose)
+    assert 20.0 < view.viewing_angle_deg < 30.0 and view.trusted
+
+
+@pytest.mark.parametrize("hinge,opens", [("left", "pull"), ("right", "pull"), ("left", "push"), ("right", "push")])
+def test_hinge_side_and_opening_direction(hinge, opens):
+    world = _world(door=DoorSpec(hinge=hinge, opens=opens))
+    truth = world.truth.door()
+    est = estimate_door(_look(world, world.scene.start))
+    _assert_door(est, truth)
+    assert est.opens == opens
+    assert est.hinge_side == hinge
+    assert np.linalg.norm(est.hinge_point - truth.hinge_point) < HINGE_TOL
+    # A push door's leaf is recessed behind the wall by the wall minus the leaf thickness.
+    assert (est.recess > 0.05) == (opens == "push")
+
+
+def test_handle_from_about_1m(workshop):
+    door = estimate_door(_look(workshop, workshop.scene.start))
+    assert door.handle is not None  # seen coarsely from 3 m: where to go for a close look
+    errors = []
+    for distance, lateral in ((0.8, 0.0), (1.0, 0.1), (1.2, -0.1)):
+        # Camera ``distance`` m in front of the coarse handle (it is ~0.96 m ahead of the base).
+        n = door.normal_to_viewer
+        side = np.cross([0.0, 0.0, 1.0], n)
+        xy = door.handle.grasp_point[:2] + n[:2] * (distance + 0.96) + side[:2] * lateral
+        frame = _look(workshop, (xy[0], xy[1], float(np.arctan2(-n[1], -n[0]))))
+        handle = estimate_handle(frame, door)
+        assert isinstance(handle, HandleEstimate)
+        truth = workshop.truth.door()
+        errors.append(np.linalg.norm(handle.grasp_point - truth.handle_point))
+        assert np.dot(handle.lever_direction, truth.lever_direction) > 0.98
+        assert abs(handle.standoff - 0.06) < 0.01
+    assert np.median(errors) < HANDLE_TOL and max(errors) < 2 * HANDLE_TOL
+
+
+@pytest.mark.parametrize(
+    "pose",
+    [
+        (0.0, 1.0, 0.0),  # the east wall, 3 m away
+        (0.0, 0.0, -np.pi / 2),  # the south wall
+        (-0.6, -1.2, np.pi),  # the table, the west wall behind it
+        (2.3, -2.3, -np.pi / 4),  # the south-east corner
+        (-2.0, 2.4, 2.45),  # close to the north-west corner, two walls
+    ],
+    ids=["east-wall", "south-wall", "table", "corner", "near-corner"],
+)
+def test_no_door_no_detection(workshop, detector, pose):
+    frame = _look(workshop, pose)
+    assert detector.detect(frame) == []
+    assert estimate_door(frame, detector) is None
+
+
+def test_door_detect_scene_both_doors(detector):
+    world = _world("door-detect")
+    for index, pose in ((0, world.scene.start), (1, None)):
+        pose = pose or _facing(world, 3.0, index=index)
+        frame = _look(world, pose)
+        dets = detector.detect(frame)
+        assert len(dets) == 1
+        est = estimate_door_from_detection(frame, dets[0])
+        truth = world.truth.door(index)
+        _assert_door(est, truth)
+        assert est.hinge_side == truth.hinge_side
+
+
+def test_fusion_rejects_an_injected_outlier(workshop):
+    truth = workshop.truth.door()
+    estimates = []
+    for k in range(5):
+        pose = _facing(workshop, 3.0, lateral=0.1 * (k - 2))
+        estimates.append(estimate_door(_look(workshop, pose)))
+    good = estimates[2]
+    shift = np.array([0.25, 0.0, 0.0])
+    outlier = dataclasses.replace(good, center=good.center + shift, edges=good.edges + shift)
+    fused = fuse_door_estimates(estimates[:3] + [outlier] + estimates[3:])
+    assert fused.rejected == (3,)
+    assert fused.kept == (0, 1, 2, 4, 5)
+    assert np.linalg.norm(fused.estimate.center - truth.center) < 0.01
+    assert np.all(fused.center_std < 0.01)
+    assert fused.estimate.hinge_side == "left" and fused.estimate.opens == "pull"
+    # Without rejection the outlier would have pulled the mean by 0.25/6 = 4 cm.
+    assert np.linalg.norm(np.mean([e.center for e in estimates + [outlier]], axis=0) - truth.center) > 0.03
+
+
+def test_view_check_flags_an_edge_case_and_remeasuring_is_centred(workshop, detector):
+    pose = _facing(workshop, 3.0, yaw_offset=0.25)  # the door at the image's side
+    frame = _look(workshop, pose)
+    dets = detector.detect(frame)
+    assert dets
+    est = estimate_door_from_detection(frame, dets[0])
+    view = check_view(frame, est, dets[0], base_pose=pose)
+    assert not view.trusted and "border" in view.reasons
+    truth = workshop.truth.door()
+    x, y, yaw = view.proposed_pose
+    assert abs(x - truth.center[0]) < 0.1 and abs(yaw - np.pi / 2) < np.radians(3)
+    assert 2.5 < truth.center[1] - y < 4.5  # in front of the door, on the robot's side
+    frame = _look(workshop, view.proposed_pose)
+    dets = detector.detect(frame)
+    est = estimate_door_from_detection(frame, dets[0])
+    assert check_view(frame, est, dets[0], base_pose=view.proposed_pose).trusted
+    _assert_door(est, truth)
+
+
+def test_view_check_flags_an_unseen_top_in_a_random_room(detector):
+    world = _world("random", seed=2)
+    truth = world.truth.door()
+    pose = _facing(world, 2.5)  # the leaf's top is above the image
+    frame = _look(world, pose)
+    est = estimate_door(frame, detector)
+    assert est is not None and not est.height_measured
+    view = check_view(frame, est, base_pose=pose)
+    assert "top-unseen" in view.reasons
+    frame = _look(world, view.proposed_pose)
+    est = estimate_door(frame, detector)
+    assert check_view(frame, est, base_pose=view.proposed_pose).trusted
+    _assert_door(est, truth)
+    assert est.hinge_side == truth.hinge_side and est.opens == truth.opens
+
+
+def test_propose_base_pose_faces_the_door(workshop):
+    est = estimate_door(_look(workshop, workshop.scene.start))
+    x, y, yaw = propose_base_pose(est, 2.0, camera_ahead=1.0)
+    np.testing.assert_allclose([x, y, yaw], [est.center[0], est.center[1] - 3.0, np.pi / 2], atol=0.02)
+    with pytest.raises(InvalidSpec):
+        propose_base_pose(est, -1.0)
+
+
+def test_estimates_validate_their_fields(workshop):
+    est = estimate_door(_look(workshop, workshop.scene.start))
+    with pytest.raises(InvalidSpec):
+        dataclasses.replace(est, normal=np.array([0.0, -2.0, 0.0]))
+    with pytest.raises(InvalidSpec):
+        dataclasses.replace(est, hinge_side="up")
+    with pytest.raises(InvalidSpec):
+        dataclasses.replace(est, center_confidence=1.5)
+    with pytest.raises(InvalidSpec):
+        HandleEstimate(np.zeros(3), np.array([1.0, 0.0, 0.0]), length=-0.1, standoff=0.06, confidence=0.5)

@@ -531,8 +531,8 @@ class AdaptiveOpen(Skill):
     * ``"fixed"``: arm only; the arm runs out of reach or meets the leaf at 30-70 deg.
 
     Success when the door angle estimated by the law (the hand's sweep about the
-    current hinge estimate) reaches ``target_angle + angle_margin`` (rad; 90 + 3 deg:
-    the estimate's own error at 90 deg is up to ~2 deg with a 30 % hinge offset).
+    current hinge estimate) reaches ``target_angle + angle_margin`` (rad; 90 + 5 deg:
+    with a 30 % hinge offset the estimate still reads 2-4 deg high at 90 deg).
     Failure, after letting go (fingers open, hand backs off ``backoff`` m), when |F|
     (filtered, tared) exceeds ``force_limit`` N, when the fingers collapse below
     ``lost_width`` m (lost grasp; reported within ``GraspMonitor.persist_s`` plus one
@@ -552,7 +552,7 @@ class AdaptiveOpen(Skill):
                  T_start: np.ndarray | None = None, backoff: float = 0.12, timeout: float = 40.0,
                  base: str = "follow", reach: tuple[float, float] = (0.6, 0.95), bearing_max: float = math.pi,
                  base_gain: float = 1.0, base_speed: float = 0.3, base_turn_rate: float = 0.2,
-                 lost_width: float = 0.006, angle_margin: float = math.radians(3.0)):
+                 lost_width: float = 0.006, angle_margin: float = math.radians(5.0)):
         super().__init__()
         self.lost_width, self.angle_margin = lost_width, angle_margin
         if base not in ("follow", "whole_body", "fixed"):
@@ -650,10 +650,16 @@ class Release(Skill):
             if w < min(self._width0 + 0.03, self.open_width - 0.01) and robot.time - self.t_start < 1.5:
                 return SkillResult(RUNNING, f"release: opening, width {w * 1e3:.0f} mm")
             T = robot.hand_pose()
+            self._p_open = T[:3, 3].copy()
             T[:3, 3] = T[:3, 3] - T[:3, 2] * self.backoff
             self._move = MoveHand(T, tol_m=0.01, tol_rad=0.05, settle_s=0.0, timeout=self.timeout)
             self._move.start(robot)
         r = self._move.poll(robot)
+        moved = float(np.linalg.norm(robot.hand_pose()[:3, 3] - self._p_open))
+        if r.status != SUCCESS and robot.time - self._move.t_start > 2.0 and moved >= self.backoff / 2:
+            # Out of reach of the last centimetres (arm stretched round the leaf): clear enough.
+            robot.stop()
+            return SkillResult(SUCCESS, f"release: backed off {moved * 1e3:.0f} mm of {self.backoff * 1e3:.0f}")
         return SkillResult(r.status, f"release: backing off, {r.message}")
 
 

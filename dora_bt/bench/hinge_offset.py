@@ -1,0 +1,247 @@
+"""``dora-bt bench hinge-offset``: thesis Table 3 (4.2.1) on a 0.9 m latched lever door.
+
+The robot's base is parked at :func:`dora_bt.skills.standoff_base_pose` of the *true*
+door (no perception here) and the whole skill sequence runs (approach, grasp,
+unlatch, adaptive open, release). Only the hinge estimate handed to the opening law
+is wrong: moved along the door plane (towards the handle for ``offset_frac > 0``, a
+radius too small) by ``offset_frac`` of the true handle-to-hinge radius (0.77 m):
++-2, 4, ... 30 % (``--quick``: +-10, 30 %), each with and without force feedback in
+``v_ref`` (:class:`dora_bt.control.AdaptiveConfig` ``force_feedback``; the hinge
+estimate still adapts, as in the thesis), for a pull and a push door. Sensor noise
+on (F/T noise and bias).
+
+Per case (figures named with units): ``success`` = the true door angle reached
+90 deg, the grasp was kept and the force limit (80 N) never tripped;
+``time_to_90_s`` from the start of the pull to the true 90 deg; ``peak_force_n``
+(filtered, tared |F| during the pull); ``median_radial_force_n`` (the law's F_r;
+desired 2 N); ``initial_/final_hinge_error_m`` (horizontal, estimate vs truth);
+``grasp_slip_m``: how far the hand-to-true-grasp-point distance moved from its value
+at the start of the pull (max over the pull).
+
+Writes ``hinge_offset.csv`` and ``hinge_offset_paths.png`` (top view: hand paths vs
+the true arc, thesis Fig. 21) into ``--out``; ``--json`` prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from ..control import AdaptiveConfig
+from ..skills import DoorTarget, open_door_sequence, standoff_base_pose
+from ..world import DoorSpec, World, build_scene
+
+DOOR_WIDTH = 0.9  # m
+FORCE_LIMIT = 80.0  # N
+TARGETS = {"time_to_90_s": 20.0, "peak_force_n": 60.0, "median_radial_band_n": 3.0, "grasp_slip_m": 0.005}
+
+
+def offsets(quick: bool) -> list[float]:
+    mags = [0.10, 0.30] if quick else [round(0.02 * k, 2) for k in range(1, 16)]
+    return [s * m for m in mags for s in (1.0, -1.0)]
+
+
+def run_case(opens: str, offset_frac: float, force_feedback: bool, seed: int = 0) -> dict:
+    """One opening; returns the figures of the module docstring plus the hand path."""
+    scene = build_scene("workshop", door=DoorSpec(opens=opens, hinge="left", width=DOOR_WIDTH))
+    world = World(scene, seed=seed)
+    d = world.truth.door()
+    along = d.handle_point - d.hinge_point
+    along[2] = 0.0
+    radius = float(np.linalg.norm(along))
+    handle_length = scene.door.spec.handle_length
+    true = DoorTarget(d.handle_point, d.lever_direction, d.normal, d.hinge_point, opens, handle_length)
+    p_hinge0 = d.hinge_point + along / radius * offset_frac * radius
+    est = DoorTarget(d.handle_point, d.lever_direction, d.normal, p_hinge0, opens, handle_length)
+    world.reset(base_pose=standoff_base_pose(true))
+    robot = world.robot
+    cfg = AdaptiveConfig(force_feedback=force_feedback)
+    log = {"t": [], "angle": [], "slip": [], "hand": []}
+
+    def on_poll(skill, result):
+        if skill.name != "adaptive_open" or skill.t_pull_start is None:
+            return
+        door = world.truth.door()
+        p = robot.hand_pose()[:3, 3]
+        log["t"].append(robot.time - skill.t_pull_start)
+        log["angle"].append(door.angle)
+        log["slip"].append(float(np.linalg.norm(p - door.handle_point)))
+        log["hand"].append(p[:2].copy())
+
+    t0 = time.perf_counter()
+    seq = open_door_sequence(robot, est, config=cfg, force_limit=FORCE_LIMIT, on_poll=on_poll)
+    wall = time.perf_counter() - t0
+    opener = seq.skill("adaptive_open")
+    tr = opener.trace.arrays()
+    angle = np.asarray(log["angle"])
+    t = np.asarray(log["t"])
+    reached = np.nonzero(angle >= math.pi / 2)[0]
+    slip = np.asarray(log["slip"])
+    # slip while the hand holds the handle: up to the fault or the end of the pull
+    if opener.fault_time is not None:
+        t_end = opener.fault_time - opener.t_pull_start
+    elif len(tr["t"]):
+        t_end = tr["t"][-1] - opener.t_pull_start
+    else:
+        t_end = math.inf
+    holding = t <= t_end + 1e-9
+    slip_h = slip[holding] if len(slip) else slip
+    grasp_slip = float(np.max(np.abs(slip_h - slip_h[0]))) if len(slip_h) else float("nan")
+    p_hinge_final = opener.last_output.p_hinge_est if opener.last_output is not None else p_hinge0
+    f_radial = tr["f_radial"] if len(tr["f_radial"]) else np.array([np.nan])
+    kept = opener.fault_kind != "lost_grasp" and (not np.isfinite(grasp_slip) or grasp_slip < 0.02)
+    success = bool(len(reached) and kept and opener.fault_kind is None)
+    steps = [f"{name}:{r.status}" for name, r in seq.steps]
+    return {
+        "opens": opens,
+        "offset_frac": float(offset_frac),
+        "force_feedback": bool(force_feedback),
+        "success": success,
+        "max_door_angle_deg": float(np.degrees(angle.max())) if len(angle) else 0.0,
+        "time_to_90_s": float(t[reached[0]]) if len(reached) else None,
+        "peak_force_n": float(np.max(tr["force_norm"])) if len(tr["force_norm"]) else None,
+        "median_radial_force_n": float(np.median(f_radial)),
+        "desired_radial_force_n": cfg.f_radial_desired,
+        "initial_hinge_error_m": float(np.linalg.norm((p_hinge0 - d.hinge_point)[:2])),
+        "final_hinge_error_m": float(np.linalg.norm((p_hinge_final - d.hinge_point)[:2])),
+        "grasp_slip_m": grasp_slip,
+        "grasp_kept": bool(kept),
+        "fault": opener.fault_kind,
+        "steps": steps,
+        "message": seq.steps[-1][1].message if seq.steps else "",
+        "wall_s": wall,
+        "hand_path_xy_m": np.asarray(log["hand"]).round(4).tolist(),
+        "true_hinge_xy_m": d.hinge_point[:2].tolist(),
+        "radius_m": radius,
+    }
+
+
+def _case(args):
+    return run_case(*args)
+
+
+def _draw(cases: list[dict], path: Path) -> None:
+    """Top view per door: true arc (grey), hand paths with (green) and without (red)
+    force feedback, the +-30 % (or largest) offsets drawn thickest; 1 px = 2 mm."""
+    import cv2
+
+    scale, pad, size = 500.0, 40, 560
+    panels = []
+    for opens in ("pull", "push"):
+        img = np.full((size, size, 3), 255, np.uint8)
+        sel = [c for c in cases if c["opens"] == opens]
+        if not sel:
+            continue
+        hinge = np.array(sel[0]["true_hinge_xy_m"])
+        radius = sel[0]["radius_m"]
+        paths = [np.asarray(c["hand_path_xy_m"]) for c in sel if len(c["hand_path_xy_m"])]
+        pts = np.vstack(paths + [hinge[None]]) if paths else hinge[None]
+        lo = pts.min(axis=0) - 0.1
+        hi = pts.max(axis=0) + 0.1
+        s = min(scale, (size - 2 * pad) / max(hi - lo))
+
+        def px(p):
+            p = np.asarray(p)
+            return int(pad + (p[0] - lo[0]) * s), int(size - pad - (p[1] - lo[1]) * s)
+
+        th = np.linspace(0, 2 * np.pi, 361)
+        circle = hinge + radius * np.stack([np.cos(th), np.sin(th)], axis=1)
+        cv2.polylines(img, [np.array([px(p) for p in circle], np.int32)], False, (190, 190, 190), 1, cv2.LINE_AA)
+        cv2.circle(img, px(hinge), 5, (0, 0, 0), -1)
+        biggest = max(abs(c["offset_frac"]) for c in sel)
+        for c in sel:
+            hand = np.asarray(c["hand_path_xy_m"])
+            if len(hand) < 2:
+                continue
+            colour = (40, 160, 40) if c["force_feedback"] else (40, 40, 210)
+            width = 2 if abs(c["offset_frac"]) == biggest else 1
+            cv2.polylines(img, [np.array([px(p) for p in hand], np.int32)], False, colour, width, cv2.LINE_AA)
+        cv2.putText(img, f"{opens} door: hand path (x, y in m), true arc grey", (10, 20),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(img, "green: force feedback, red: none; dot: true hinge", (10, 40),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        bar0 = (pad, size - 15)
+        cv2.line(img, bar0, (pad + int(0.2 * s), size - 15), (0, 0, 0), 2)
+        cv2.putText(img, "0.2 m", (pad + int(0.2 * s) + 5, size - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
+        panels.append(img)
+    if panels:
+        ok, png = cv2.imencode(".png", np.hstack(panels))
+        if ok:
+            path.write_bytes(png.tobytes())
+
+
+def _fmt(x, spec: str, none: str = "-") -> str:
+    return none if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
+
+
+def run(args) -> int:
+    quick = bool(getattr(args, "quick", False))
+    out = Path(getattr(args, "out", "bench-out"))
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(opens, off, ff) for opens in ("pull", "push") for ff in (True, False) for off in offsets(quick)]
+    workers = max(1, min(len(jobs), os.cpu_count() or 1))
+    t0 = time.perf_counter()
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            cases = list(pool.map(_case, jobs))
+    else:
+        cases = [_case(j) for j in jobs]
+    wall = time.perf_counter() - t0
+
+    fields = ["opens", "offset_frac", "force_feedback", "success", "max_door_angle_deg", "time_to_90_s",
+              "peak_force_n", "median_radial_force_n", "initial_hinge_error_m", "final_hinge_error_m",
+              "grasp_slip_m", "grasp_kept", "fault"]
+    with open(out / "hinge_offset.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        for c in cases:
+            w.writerow({k: c[k] for k in fields})
+    _draw(cases, out / "hinge_offset_paths.png")
+
+    summary = {}
+    for opens in ("pull", "push"):
+        for ff in (True, False):
+            sel = [c for c in cases if c["opens"] == opens and c["force_feedback"] == ff]
+            ok = [c for c in sel if c["success"]]
+            key = f"{opens}_{'feedback' if ff else 'no_feedback'}"
+            summary[key] = {
+                "success": f"{len(ok)}/{len(sel)}",
+                "max_time_to_90_s": max((c["time_to_90_s"] for c in ok), default=None),
+                "max_peak_force_n": max((c["peak_force_n"] or 0.0 for c in sel), default=None),
+                "max_abs_median_radial_error_n": max(
+                    (abs(c["median_radial_force_n"] - c["desired_radial_force_n"]) for c in ok), default=None),
+                "max_final_over_initial_hinge_error": max(
+                    (c["final_hinge_error_m"] / c["initial_hinge_error_m"] for c in ok), default=None),
+                "max_grasp_slip_m": max((c["grasp_slip_m"] for c in ok), default=None),
+            }
+    if getattr(args, "json", False):
+        slim = [{k: v for k, v in c.items() if k not in ("hand_path_xy_m",)} for c in cases]
+        print(json.dumps({"bench": "hinge-offset", "door_width_m": DOOR_WIDTH, "force_limit_n": FORCE_LIMIT,
+                          "targets": TARGETS, "wall_s": wall, "summary": summary, "cases": slim,
+                          "csv": str(out / "hinge_offset.csv"), "png": str(out / "hinge_offset_paths.png")}))
+        return 0
+    print(f"hinge-offset: {DOOR_WIDTH} m latched lever door, hinge estimate moved along the door "
+          f"by offset x radius ({cases[0]['radius_m']:.2f} m); force limit {FORCE_LIMIT:.0f} N")
+    head = (f"{'door':5} {'offset_%':>8} {'fb':>3} {'ok':>3} {'max_deg':>7} {'t90_s':>6} {'peak_N':>6} "
+            f"{'medFr_N':>7} {'herr0_mm':>8} {'herr_mm':>7} {'slip_mm':>7}  fault")
+    print(head)
+    for c in cases:
+        print(f"{c['opens']:5} {c['offset_frac'] * 100:+8.0f} {'y' if c['force_feedback'] else 'n':>3} "
+              f"{'Y' if c['success'] else '-':>3} {c['max_door_angle_deg']:7.1f} {_fmt(c['time_to_90_s'], '6.1f'):>6} "
+              f"{_fmt(c['peak_force_n'], '6.1f'):>6} {_fmt(c['median_radial_force_n'], '7.1f'):>7} "
+              f"{c['initial_hinge_error_m'] * 1e3:8.0f} {c['final_hinge_error_m'] * 1e3:7.0f} "
+              f"{_fmt(c['grasp_slip_m'] * 1e3, '7.1f'):>7}  {c['fault'] or ''}")
+    for key, s in summary.items():
+        print(f"{key:20} success {s['success']:>6}  max t90 {_fmt(s['max_time_to_90_s'], '.1f')} s  "
+              f"max peak {_fmt(s['max_peak_force_n'], '.1f')} N  max |medFr - 2| {_fmt(s['max_abs_median_radial_error_n'], '.1f')} N  "
+              f"max final/initial hinge error {_fmt(s['max_final_over_initial_hinge_error'], '.2f')}  "
+              f"max slip {_fmt((s['max_grasp_slip_m'] or float('nan')) * 1e3, '.1f')} mm")
+    print(f"wrote {out / 'hinge_offset.csv'} and {out / 'hinge_offset_paths.png'} ({wall:.0f} s wall, {workers} workers)")
+    return 0

@@ -400,8 +400,9 @@ def rectify(
 
 
 def to_lab(rgb: np.ndarray) -> np.ndarray:
-    """Lab (float32, L in 0-100 and a, b roughly +-100) of an RGB uint8 image."""
-    return cv2.cvtColor(rgb.astype(np.float32) * (1.0 / 255.0), cv2.COLOR_RGB2Lab)
+    """Lab (float32, L in 0-100 and a, b roughly +-100) of RGB in 0-255, shape (..., 3)."""
+    a = np.asarray(rgb, dtype=np.float32) * (1.0 / 255.0)
+    return cv2.cvtColor(a.reshape(1, -1, 3), cv2.COLOR_RGB2Lab).reshape(a.shape)
 
 
 def first_step(profile: np.ndarray, start: int, stop: int, min_step: float, lag: int = 3) -> tuple[float, float] | None:
@@ -413,25 +414,25 @@ def first_step(profile: np.ndarray, start: int, stop: int, min_step: float, lag:
     pixel). Returns (index, step size) or None."""
     n = len(profile)
     step = 1 if stop > start else -1
-    for i in range(start + lag * step, stop, step):
-        if not 0 <= i < n or not 0 <= i + step < n:
-            break
-        if np.linalg.norm(profile[i] - profile[i - lag * step]) <= min_step:
-            continue
-        ref = profile[i - 2 * step] if 0 <= i - 2 * step < n else profile[i - lag * step]
-        d_prev = float(np.linalg.norm(profile[i - step] - ref))
-        d_i = float(np.linalg.norm(profile[i] - ref))
-        d_next = float(np.linalg.norm(profile[i + step] - ref))
-        level = 0.5 * max(d_i, d_next)
-        if d_i >= level:  # crossing between i - step and i
-            t = (level - d_prev) / max(d_i - d_prev, 1e-9)
-            pos = (i - step) + step * np.clip(t, 0.0, 1.0)
-        else:  # between i and i + step
-            t = (level - d_i) / max(d_next - d_i, 1e-9)
-            pos = i + step * np.clip(t, 0.0, 1.0)
-        # The edge lies half a sample before the crossing of a blurred step's midpoint.
-        return float(pos), max(d_i, d_next)
-    return None
+    idx = np.arange(start + lag * step, stop, step)
+    idx = idx[(idx >= 0) & (idx < n) & (idx + step >= 0) & (idx + step < n) & (idx - 2 * step >= 0) & (idx - 2 * step < n)]
+    if len(idx) == 0:
+        return None
+    jump = np.linalg.norm(profile[idx] - profile[idx - lag * step], axis=1)
+    hit = np.nonzero(jump > min_step)[0]
+    if len(hit) == 0:
+        return None
+    i = int(idx[hit[0]])
+    ref = profile[i - 2 * step]
+    d_prev, d_i, d_next = (float(np.linalg.norm(profile[j] - ref)) for j in (i - step, i, i + step))
+    level = 0.5 * max(d_i, d_next)
+    if d_i >= level:  # the crossing lies between i - step and i
+        t = (level - d_prev) / max(d_i - d_prev, 1e-9)
+        pos = (i - step) + step * float(np.clip(t, 0.0, 1.0))
+    else:  # between i and i + step
+        t = (level - d_i) / max(d_next - d_i, 1e-9)
+        pos = i + step * float(np.clip(t, 0.0, 1.0))
+    return float(pos), max(d_i, d_next)
 
 
 # --------------------------------------------------------------------------------------
@@ -474,13 +475,16 @@ def _region_mask(det: Detection2D, shape: tuple[int, int]) -> np.ndarray:
 
 
 def _fit_inverse_depth(xy: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Least squares ``w = a x + b y + c`` (w = 1/z, (x, y) = normalised image coords)."""
-    A = np.column_stack([xy, np.ones(len(w))])
-    coef, *_ = np.linalg.lstsq(A, w, rcond=None)
-    return coef
+    """Least squares ``w = a x + b y + c`` (w = 1/z, (x, y) = normalised image coords),
+    by the 3x3 normal equations (centred, so they are well conditioned)."""
+    m = xy.mean(0)
+    X = xy - m
+    wm = w.mean()
+    ab = np.linalg.solve(X.T @ X + 1e-12 * np.eye(2), X.T @ (w - wm))
+    return np.array([ab[0], ab[1], wm - m @ ab])
 
 
-def fit_leaf_plane(frame: RGBDFrame, region: np.ndarray, k: float = DEPTH_SIGMA_K, rng=None, stride: int = 3):
+def fit_leaf_plane(frame: RGBDFrame, region: np.ndarray, k: float = DEPTH_SIGMA_K, rng=None, stride: int = 4):
     """The leaf's plane from depth inside ``region`` (H, W bool), or None.
 
     A plane ``n . p = d`` in the optical frame has inverse depth linear in the
@@ -574,7 +578,7 @@ def estimate_door_from_detection(
         return None
     S0, S1 = s_lo - 0.15, s_hi + 0.15
     strip, ok, _ = rectify(frame, pf, S0, S1, band_bot, band_top, (res, 0.02))
-    prof = np.median(to_lab(strip), axis=0)
+    prof = to_lab(np.median(strip, axis=0))  # median colour of each column, then Lab
     col_ok = ok.mean(0) > 0.9
     s_of = lambda c_: S0 + c_ * res
     col = lambda s_: int(round((s_ - S0) / res))
@@ -619,7 +623,7 @@ def estimate_door_from_detection(
         Zt0, Zt1 = fz + 1.6, min(z_hi + 0.15, fz + 2.8)
         m = 0.2 * width
         tstrip, tok, _ = rectify(frame, pf, sL + m, sR - m, Zt0, Zt1, (0.02, res))
-        rprof = np.median(to_lab(tstrip), axis=1)
+        rprof = to_lab(np.median(tstrip, axis=1))
         row_ok = tok.mean(1) > 0.9
         top = first_step(rprof, len(rprof) - 1, 0, config.min_step)
         if top is not None and row_ok[max(int(top[0]) - 3, 0)]:
@@ -683,27 +687,33 @@ def estimate_door_from_detection(
 
 def _find_handle_blob(frame: RGBDFrame, pf: PlaneFrame, sL: float, sR: float, res: float, config: EstimatorConfig):
     """(s, z, length, confidence) of the lever seen as a colour blob on the leaf at
-    handle height, or None."""
+    handle height, or None.
+
+    The lever is thin and horizontal: a pixel belongs to it if its colour differs from
+    the leaf both ``reach`` above and below it (a vertical top-hat; the leaf's shading
+    varies too slowly to do that)."""
     z0, z1 = config.handle_zone
+    reach = 0.05
+    k = max(2, int(round(reach / res)))
     S0, S1 = sL + 0.02, sR - 0.02
-    img, ok, _ = rectify(frame, pf, S0, S1, z0, z1, res)
+    img, ok, _ = rectify(frame, pf, S0, S1, z0 - k * res, z1 + k * res, res)
     if ok.mean() < 0.5:
         return None
-    lab = to_lab(img)
-    ref = np.median(lab[::2], axis=0)[None]  # per column: the leaf (the lever is a few rows)
-    dist = np.linalg.norm(lab - ref, axis=2)
-    thr = max(6.0, 4.0 * float(np.median(dist[ok])))
-    mask = ((dist > thr) & ok).astype(np.uint8)
+    rgb = img.astype(np.float32)
+    mid = rgb[k:-k]
+    dist = np.minimum(np.linalg.norm(mid - rgb[: -2 * k], axis=2), np.linalg.norm(mid - rgb[2 * k :], axis=2))
+    ok = ok[k:-k] & ok[: -2 * k] & ok[2 * k :]
+    mask = ((dist > 15.0) & ok).astype(np.uint8)  # RGB units
     n, lbl, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     best, best_score = None, 0.0
-    for k in range(1, n):
-        x, y, w, h, area = stats[k]
+    for j in range(1, n):
+        x, y, w, h, area = stats[j]
         wm, hm = w * res, h * res
-        if wm < 0.04 or wm > 0.35 or hm > 0.12 or area * res * res < 2e-4:
+        if wm < 0.04 or wm > 0.35 or hm > 0.08 or area * res * res < 2e-4:
             continue
         score = area * min(1.0, wm / max(hm, res) / 2)
         if score > best_score:
-            best, best_score = k, score
+            best, best_score = j, score
     if best is None:
         return None
     x, y, w, h, area = stats[best]

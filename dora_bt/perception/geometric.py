@@ -12,7 +12,7 @@ standing on the floor in (or a few cm behind) a vertical plane, bounded by colou
    ``resolution`` m per pixel, in metric (s along the wall, z up), where a door is an
    axis-aligned rectangle at any viewing angle. Pixels whose depth is far from the wall
    (furniture in front of it, an open doorway behind) are masked out.
-3. **Regions.** Colour steps (Sobel on Lab) cut the rectified wall into regions; each
+3. **Regions.** Colour steps (Sobel on RGB) cut the rectified wall into regions; each
    region is tested as a leaf: its width, its top (a real edge at door height, or cut
    by the image's top), its bottom (near the floor, or cut by the image's bottom),
    straight vertical sides, a nearly full bounding box, at least one side that is a
@@ -31,7 +31,7 @@ import numpy as np
 
 from ..interface import RGBDFrame
 from .detection import Detection2D
-from .estimation import DEPTH_SIGMA_K, BLOCK, PlaneFrame, block_cloud, depth_sigma, rectify, ransac_plane, to_lab
+from .estimation import BLOCK, DEPTH_SIGMA_K, PlaneFrame, block_cloud, depth_sigma, ransac_plane, rectify
 
 
 @dataclass(frozen=True)
@@ -53,8 +53,8 @@ class DoorCandidate:
 class GeometricDoorDetector:
     """Finds door leaves in RGB-D frames by geometry and colour (see the module docstring).
 
-    Lengths in m. ``max_range``: ignore depth beyond this. ``edge_step``: Lab step per
-    rectified pixel (Sobel response / 4) that separates regions.
+    Lengths in m. ``max_range``: ignore depth beyond this. ``edge_step``: the colour step
+    (0-255 RGB units per rectified pixel, in the strongest channel) that separates regions.
     """
 
     def __init__(
@@ -66,7 +66,7 @@ class GeometricDoorDetector:
         max_planes: int = 3,
         min_plane_blocks: int = 250,
         max_range: float = 5.5,
-        edge_step: float = 2.5,
+        edge_step: float = 6.0,
         min_score: float = 0.3,
         floor_z: float = 0.0,
         depth_sigma_k: float = DEPTH_SIGMA_K,
@@ -109,7 +109,7 @@ class GeometricDoorDetector:
             if len(p) < self.min_plane_blocks:
                 break
             tol = 3.0 * depth_sigma(z, self.depth_sigma_k) / BLOCK + 0.02
-            fit = ransac_plane(p, tol, iterations=150, rng=rng, vertical=True)
+            fit = ransac_plane(p, tol, iterations=100, rng=rng, vertical=True)
             if fit is None or fit[2].sum() < self.min_plane_blocks:
                 break
             c, n, inl = fit
@@ -140,14 +140,13 @@ class GeometricDoorDetector:
         near = self._near_wall_mask(frame, pf)
         S = np.array([[1.0 / BLOCK, 0, -(BLOCK - 1) / (2 * BLOCK)], [0, 1.0 / BLOCK, -(BLOCK - 1) / (2 * BLOCK)], [0, 0, 1]])
         near_r = cv2.warpPerspective(near, S @ H, (wr, hr), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP, borderValue=0)
+        # Stay clear of the image border: its pixels are half outside.
+        inside = cv2.erode(inside.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
         valid = inside & (near_r > 0)
-        lab = to_lab(img)
-        g = np.zeros((hr, wr), np.float32)
-        for ch in range(3):
-            gx = cv2.Sobel(lab[:, :, ch], cv2.CV_32F, 1, 0, ksize=3)
-            gy = cv2.Sobel(lab[:, :, ch], cv2.CV_32F, 0, 1, ksize=3)
-            g = np.maximum(g, np.sqrt(gx * gx + gy * gy))
-        edge = g > 4.0 * self.edge_step
+        # Colour steps: Sobel per RGB channel (gain 4), |gx| + |gy|, the strongest channel.
+        gx = np.abs(cv2.Sobel(img, cv2.CV_16S, 1, 0, ksize=3))
+        gy = np.abs(cv2.Sobel(img, cv2.CV_16S, 0, 1, ksize=3))
+        edge = (gx + gy).max(axis=2) > 4.0 * self.edge_step
         flat = (valid & ~edge).astype(np.uint8)
         n, lbl, stats, _ = cv2.connectedComponentsWithStats(flat, connectivity=4)
         cands = []
@@ -191,10 +190,10 @@ class GeometricDoorDetector:
             return None
 
         def seen(r0, r1, c0, c1):
-            r0, r1, c0, c1 = max(r0, 0), min(r1, hr), max(c0, 0), min(c1, wr)
-            if r1 <= r0 or c1 <= c0:
+            """A side is a real edge if what lies beyond it is in view (not the border)."""
+            if r0 < 0 or c0 < 0 or r1 > hr or c1 > wr or r1 <= r0 or c1 <= c0:
                 return False
-            return valid[r0:r1, c0:c1].mean() > 0.8
+            return valid[r0:r1, c0:c1].mean() > 0.97
 
         pad = max(2, int(round(0.02 / res)))
         span = max(3, int(round(0.08 / res)))

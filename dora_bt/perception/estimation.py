@@ -4,25 +4,29 @@ The thesis read depth at the bounding box's corners (§3.3), which lie on the wa
 beyond the leaf's edge, and was off by ~0.3 m sideways and 0.2 m in depth. Here depth is
 used only where it is good, for the *plane*; the *extent* comes from colour:
 
-1. **Plane.** The leaf's face is fitted to the depth points inside the (eroded)
-   detection: RANSAC on 8x8-pixel block means (so a block's noise is ``sigma/8``), then
-   weighted least squares on every second full-resolution pixel, each weighted by
-   ``1/sigma(z)^2`` with the sensor model ``sigma = depth_sigma_k z^2`` (RealSense-like).
+1. **Plane.** The leaf's face is fitted to the depth inside the (eroded) detection as
+   inverse depth, linear in the normalised image coordinates: with the sensor's
+   ``sigma_z = depth_sigma_k z^2`` (RealSense-like) the inverse depth's noise is the
+   constant ``depth_sigma_k``, so ordinary least squares is the maximum-likelihood fit
+   (a 3-D point fit is biased at oblique views, by 4 deg at 30 deg and 3 m: the noise
+   runs along the rays). RANSAC on 8x8-pixel block means, then least squares on
+   every 4th pixel within 3 sigma.
 2. **Rectification.** The RGB image is warped onto that plane (a homography) in metric
    coordinates ``(s, z)``: ``s`` along the leaf to the image's right, ``z`` up. The door
    is an axis-aligned rectangle there whatever the viewing angle.
 3. **Edges.** Column profiles (median colour over the rows of the leaf) give the two
-   vertical edges as the innermost strong colour steps, sub-pixel; a row profile gives
-   the top. An edge the camera sees past the casing's front corner (the camera is
-   beyond that edge sideways) is corrected for the occlusion by the trim standing
-   ``casing_depth`` plus the leaf's recess in front of the leaf.
-4. **Side.** The wall around the casing is fitted with the leaf's normal: a leaf flush
-   with the wall opens towards the viewer (pull), one recessed behind the wall face by
-   more than ``recess_threshold`` opens away (push; its robot-side face is recessed by
-   the wall minus the leaf thickness).
-5. **Handle and hinge.** The lever is the compact blob inside the leaf at handle
-   height whose colour differs from the leaf; the hinge is the vertical edge farther
-   from it (thesis §3.3.6), and the lever points towards the hinge.
+   vertical edges as the innermost colour steps, sub-pixel; a row profile gives the
+   top. An edge the camera sees from beyond it (sideways) shows the trim's front corner,
+   ``casing_depth`` plus the leaf's recess in front of the leaf; that is corrected for.
+   The leaf's bottom is rarely in view: the floor (``floor_z``) stands in for it.
+4. **Side.** The wall beside the casing is measured along the leaf's normal: a leaf
+   flush with the wall opens towards the viewer (pull); one recessed behind the wall
+   face by more than ``recess_threshold`` opens away (push: its robot-side face lies
+   the wall's thickness minus the leaf's behind the wall face).
+5. **Handle and hinge.** From afar the lever is the thin horizontal blob inside the
+   leaf at handle height whose colour differs from the leaf above and below it; the
+   hinge is the vertical edge farther from it (thesis §3.3.6), and the lever points
+   towards the hinge. Close up, :func:`estimate_handle` measures the lever in depth.
 
 Frames: everything returned is in the world frame (z up, metres). ``s``/``z``/``d`` are
 the plane frame of :class:`PlaneFrame` (``d`` towards the camera).
@@ -240,20 +244,6 @@ def block_cloud(frame: RGBDFrame, block: int = BLOCK) -> BlockCloud:
     return cloud
 
 
-def pixel_cloud(frame: RGBDFrame, mask: np.ndarray | None = None, stride: int = 2):
-    """World points, depths and pixel (v, u) of valid pixels on a ``stride`` grid."""
-    d = frame.depth[::stride, ::stride]
-    ok = d > 0
-    if mask is not None:
-        ok &= mask[::stride, ::stride]
-    v, u = np.nonzero(ok)
-    z = d[v, u]
-    v, u = v * stride, u * stride
-    p_cam = frame.intrinsics.backproject(u, v, z)
-    T = frame.T_world_camera
-    return p_cam @ T[:3, :3].T + T[:3, 3], z, v, u
-
-
 def fit_plane_lsq(points: np.ndarray, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Weighted least-squares plane: (centroid, unit normal) minimising sum w (n.(p-c))^2."""
     w = np.ones(len(points)) if weights is None else weights
@@ -350,9 +340,6 @@ class PlaneFrame:
     def to_world(self, s, z, d=0.0) -> np.ndarray:
         s, z, d = np.broadcast_arrays(np.asarray(s, float), np.asarray(z, float), np.asarray(d, float))
         return self.origin + s[..., None] * self.right + z[..., None] * self.up + d[..., None] * self.normal
-
-    def shifted(self, d: float) -> "PlaneFrame":
-        return PlaneFrame(self.origin + d * self.normal, self.normal, self.up, self.right)
 
     def intersect_pixels(self, frame: RGBDFrame, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Plane coordinates (s, z) where the pixels' rays meet the plane, (N, 2)."""
@@ -824,13 +811,11 @@ def estimate_handle(
 def estimate_door(frame: RGBDFrame, detector: Detector | None = None, config: EstimatorConfig = EstimatorConfig()) -> DoorEstimate | None:
     """Detect and measure the best door in ``frame``; None if there is none.
 
-    ``detector`` defaults to :class:`dora_bt.perception.geometric.GeometricDoorDetector`.
+    ``detector`` defaults to :class:`dora_bt.perception.geometric.GeometricDoorDetector`
+    (one shared instance). Detections are tried best first; the first one whose plane
+    and edges can be measured wins.
     """
-    if detector is None:
-        from .geometric import GeometricDoorDetector
-
-        detector = _default_detector()
-    for det in detector.detect(frame):
+    for det in (detector or _default_detector()).detect(frame):
         if det.label != "door":
             continue
         est = estimate_door_from_detection(frame, det, config)
@@ -839,13 +824,12 @@ def estimate_door(frame: RGBDFrame, detector: Detector | None = None, config: Es
     return None
 
 
-_DEFAULT = None
+_DEFAULT_DETECTOR: list = []
 
 
-def _default_detector():
-    global _DEFAULT
-    if _DEFAULT is None:
-        from .geometric import GeometricDoorDetector
+def _default_detector() -> Detector:
+    if not _DEFAULT_DETECTOR:
+        from .geometric import GeometricDoorDetector  # geometric imports this module
 
-        _DEFAULT = GeometricDoorDetector()
-    return _DEFAULT
+        _DEFAULT_DETECTOR.append(GeometricDoorDetector())
+    return _DEFAULT_DETECTOR[0]

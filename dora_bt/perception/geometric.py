@@ -144,9 +144,9 @@ class GeometricDoorDetector:
         inside = cv2.erode(inside.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
         valid = inside & (near_r > 0)
         # Colour steps: Sobel per RGB channel (gain 4), |gx| + |gy|, the strongest channel.
-        gx = np.abs(cv2.Sobel(img, cv2.CV_16S, 1, 0, ksize=3))
-        gy = np.abs(cv2.Sobel(img, cv2.CV_16S, 0, 1, ksize=3))
-        edge = (gx + gy).max(axis=2) > 4.0 * self.edge_step
+        g = cv2.add(cv2.convertScaleAbs(cv2.Sobel(img, cv2.CV_16S, 1, 0, ksize=3), alpha=0.25),
+                    cv2.convertScaleAbs(cv2.Sobel(img, cv2.CV_16S, 0, 1, ksize=3), alpha=0.25))
+        edge = cv2.max(cv2.max(g[:, :, 0], g[:, :, 1]), g[:, :, 2]) > self.edge_step
         flat = (valid & ~edge).astype(np.uint8)
         n, lbl, stats, _ = cv2.connectedComponentsWithStats(flat, connectivity=4)
         cands = []

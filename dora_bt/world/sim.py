@@ -59,6 +59,7 @@ HOME_Q = np.array([-0.6548, -2.0441, 1.5056, 0.5386, 0.9169, 3.1409])
 MAX_HAND_SPEED = 0.25  # m/s, Cartesian set-point rate limit
 MAX_HAND_TURN = 1.0  # rad/s
 HOME_JOINT_SPEED = 0.8  # rad/s, joint-space moves to home
+ARM_COLLISION_LINKS = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link")
 _LATCH_ANGLE = np.deg2rad(0.5)  # rad, door angle under which the latch bolt re-engages
 
 
@@ -112,12 +113,11 @@ class World:
         self._cam = m.camera(CAMERA).id
         self._ft_force_adr = m.sensor_adr[m.sensor("ft_force").id]
         self._ft_torque_adr = m.sensor_adr[m.sensor("ft_torque").id]
-        door_geoms = [m.geom(i).name for i in range(m.ngeom) if m.geom(i).name.startswith("door") and m.geom_contype[i] == 2]
-        arm_geoms = [
-            m.geom(i).name
-            for i in range(m.ngeom)
-            if m.geom(i).name.startswith("ur_") and m.geom_contype[i] != 0 and "wrist" not in m.geom(i).name
-        ]
+        # Collision avoidance in whole-body IK: the arm's links that can swing into a
+        # leaf (not the wrist's last link and gripper, which hold the handle) vs every leaf.
+        links = {m.body(f"ur_{name}").id for name in ARM_COLLISION_LINKS}
+        arm_geoms = [i for i in range(m.ngeom) if m.geom_bodyid[i] in links and m.geom_contype[i] != 0]
+        door_geoms = [m.geom(f"{door.prefix}leaf").id for door in scene.doors]
         self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms)
         # (equality id, lever qpos, hinge qpos, release angle) of each latched door.
         self._latches = [
@@ -518,30 +518,44 @@ class GroundTruth:
 
     def __init__(self, world: World):
         self._w = world
+        m = world.model
+        self._ids = [
+            dict(
+                frame=m.body(door.frame_body).id,
+                lever=m.body(door.lever_body).id,
+                site=m.site(door.grasp_site_front if door.spec.opens == "pull" else door.grasp_site_back).id,
+                hinge=m.jnt_qposadr[m.joint(door.hinge_joint).id],
+                lever_q=m.jnt_qposadr[m.joint(door.lever_joint).id],
+                eq=m.equality(door.latch_equality).id,
+                # Leaf, lever and site frames carry no rotation at zero joint angles: offsets add up.
+                offset=m.body(door.leaf_body).pos
+                + m.body(door.lever_body).pos
+                + m.site(door.grasp_site_front if door.spec.opens == "pull" else door.grasp_site_back).pos,
+            )
+            for door in world.scene.doors
+        ]
 
     def door(self, index: int = 0) -> DoorTruth:
         w = self._w
         m, d = w.model, w.data
         door = w.scene.doors[index]
+        ids = self._ids[index]
         spec = door.spec
-        T_wd = _pose(d.xpos[m.body(door.frame_body).id], d.xmat[m.body(door.frame_body).id])
+        T_wd = _pose(d.xpos[ids["frame"]], d.xmat[ids["frame"]])
         n = T_wd[:3, 1]
         hs = spec.hinge_sign
         y_robot_face = WALL_THICKNESS / 2 if spec.opens == "pull" else WALL_THICKNESS / 2 - spec.thickness
         p = lambda x, y, z: T_wd[:3, :3] @ np.array([x, y, z]) + T_wd[:3, 3]
         center = p(0.0, y_robot_face, 0.005 + (spec.height - 0.01) / 2)
         hinge_point = p(hs * spec.width / 2, WALL_THICKNESS / 2, spec.handle_height)
-        site = door.grasp_site_front if spec.opens == "pull" else door.grasp_site_back
-        handle = d.site_xpos[m.site(site).id].copy()
-        # Leaf, lever and site frames carry no rotation at zero joint angles: offsets add up.
-        offset = m.body(door.leaf_body).pos + m.body(door.lever_body).pos + m.site(site).pos
-        handle_closed = T_wd[:3, :3] @ offset + T_wd[:3, 3]
-        lever_x = d.xmat[m.body(door.lever_body).id].reshape(3, 3)[:, 0] * hs
+        handle = d.site_xpos[ids["site"]].copy()
+        handle_closed = T_wd[:3, :3] @ ids["offset"] + T_wd[:3, 3]
+        lever_x = d.xmat[ids["lever"]].reshape(3, 3)[:, 0] * hs
         mid = 0.005 + (spec.height - 0.01) / 2
         edges = np.array([p(hs * spec.width / 2, y_robot_face, mid), p(-hs * spec.width / 2, y_robot_face, mid)])
-        hinge_q = d.qpos[m.jnt_qposadr[m.joint(door.hinge_joint).id]]
-        lever_q = d.qpos[m.jnt_qposadr[m.joint(door.lever_joint).id]]
-        eq = m.equality(door.latch_equality).id
+        hinge_q = d.qpos[ids["hinge"]]
+        lever_q = d.qpos[ids["lever_q"]]
+        eq = ids["eq"]
         return DoorTruth(
             angle=float(hinge_q),
             lever_angle=float(lever_q),

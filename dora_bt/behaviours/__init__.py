@@ -1,0 +1,27 @@
+"""py_trees behaviours with ports, the nodes a dora-bt tree may name."""
+
+from .manipulation import AdaptiveOpen as AdaptiveOpen
+from .manipulation import FaultIs as FaultIs
+from .manipulation import Grasp as Grasp
+from .manipulation import Release as Release
+from .manipulation import Unlatch as Unlatch
+from .navigation import Navigate as Navigate
+from .navigation import NavigateToHandle as NavigateToHandle
+from .navigation import TurnInPlace as TurnInPlace
+from .perception import DetectDoor as DetectDoor
+from .perception import DetectHandle as DetectHandle
+from .perception import RemeasureIfAtEdge as RemeasureIfAtEdge
+
+NODES = (
+    "DetectDoor",
+    "RemeasureIfAtEdge",
+    "Navigate",
+    "NavigateToHandle",
+    "TurnInPlace",
+    "DetectHandle",
+    "Grasp",
+    "Unlatch",
+    "AdaptiveOpen",
+    "Release",
+    "FaultIs",
+)

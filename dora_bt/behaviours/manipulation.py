@@ -1,0 +1,181 @@
+"""Manipulation behaviours: each wraps :mod:`dora_bt.skills` steps.
+
+``initialise`` starts the first skill, ``update`` polls (and moves on to the next skill
+of a chain), ``terminate`` aborts the running skill when a parent preempts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from py_trees.ports import PortInformation
+
+from ..control import AdaptiveConfig
+from ..skills import door_opening as skills
+from .base import RobotBehaviour, Status
+
+
+class SkillChain(RobotBehaviour):
+    """Runs ``make_skills()`` one after the other; SUCCESS when the last succeeds."""
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self._chain: list[skills.Skill] = []
+        self._index = 0
+        self._error = ""
+
+    def make_skills(self) -> list[skills.Skill]:
+        raise NotImplementedError
+
+    def initialise(self) -> None:
+        self._index, self._error = 0, ""
+        try:
+            self._chain = self.make_skills()
+        except Exception as exc:  # a missing/invalid input port: report, do not crash the tree
+            self._chain, self._error = [], str(exc).splitlines()[0]
+            return
+        self._chain[0].start(self.robot)
+        self.event(f"{self._chain[0].name} started")
+
+    @property
+    def current(self) -> skills.Skill | None:
+        return self._chain[self._index] if self._index < len(self._chain) else None
+
+    def update(self) -> Status:
+        if not self._chain:
+            self.feedback_message = self._error or "nothing to do"
+            return Status.FAILURE
+        result = self.current.poll(self.robot)
+        self.on_poll(self.current, result)
+        if result.status == skills.RUNNING:
+            self.feedback_message = f"{self.current.name}: {result.message}"
+            return Status.RUNNING
+        if result.status == skills.FAILURE:
+            self.event(f"{self.current.name} failed: {result.message}")
+            return Status.FAILURE
+        self.event(f"{self.current.name} done {result.message}".strip())
+        self._index += 1
+        if self.current is None:
+            return Status.SUCCESS
+        self.current.start(self.robot)
+        return Status.RUNNING
+
+    def on_poll(self, skill: skills.Skill, result: skills.SkillResult) -> None:
+        """Hook for subclasses that keep figures from their skills."""
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self.current is not None and self.robot is not None:
+            self.current.abort(self.robot)
+            self.event(f"{self.current.name} preempted: motion stopped")
+
+
+_TARGET = {"target": PortInformation(data_type=skills.DoorTarget, description="the door as perceived (DoorTarget)")}
+
+
+class Grasp(SkillChain):
+    """Pre-grasp in front of the lever bar, move in, close; FAILURE on a miss (the fingers
+    close on nothing), after opening the gripper and backing off."""
+
+    INPUT_PORTS = _TARGET
+    OUTPUT_PORTS: dict = {}
+
+    def __init__(self, name: str, pregrasp_distance: float = 0.15, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.pregrasp_distance = float(pregrasp_distance)
+
+    def make_skills(self):
+        target = self.get_input("target")
+        return [
+            skills.ApproachPreGrasp(target, distance=self.pregrasp_distance),
+            skills.MoveIn(target),
+            skills.Grasp(),
+        ]
+
+    def update(self) -> Status:
+        status = super().update()
+        if status == Status.FAILURE and self._chain:
+            skills.Release().start(self.robot)  # let go and back off before a retry
+        return status
+
+
+class Unlatch(SkillChain):
+    """Press the lever down along its arc (the gripper rolls with it) past the latch."""
+
+    INPUT_PORTS = _TARGET
+    OUTPUT_PORTS: dict = {}
+
+    def __init__(self, name: str, angle: float = 0.5, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.angle = float(angle)
+
+    def make_skills(self):
+        return [skills.Unlatch(self.get_input("target"), angle=self.angle)]
+
+
+class AdaptiveOpen(SkillChain):
+    """Open along the adaptive arc (whole-body, 100 Hz) to ``target_angle_deg``; on the
+    force limit or a lost grasp it lets go, backs off and fails, writing ``fault``."""
+
+    INPUT_PORTS = _TARGET
+    OUTPUT_PORTS = {"fault": PortInformation(data_type=str, required=False, description="'' or the fault kind")}
+
+    def __init__(
+        self, name: str, force_limit: float = 80.0, target_angle_deg: float = 90.0, force_feedback: bool = True, **kwargs
+    ):
+        super().__init__(name=name, **kwargs)
+        self.force_limit = float(force_limit)
+        self.target_angle = np.deg2rad(float(target_angle_deg))
+        self.force_feedback = force_feedback if isinstance(force_feedback, bool) else str(force_feedback).lower() == "true"
+        self.control_output = None  # the last ControlOutput, for the recorder
+        self.last_wrench_world = None
+        self.peak_force_n: float | None = None
+
+    def make_skills(self):
+        self.peak_force_n, self._forces_seen = 0.0, 0
+        config = AdaptiveConfig(force_feedback=self.force_feedback)
+        return [
+            skills.AdaptiveOpen(
+                self.get_input("target"), config=config, force_limit=self.force_limit, target_angle=self.target_angle
+            )
+        ]
+
+    def on_poll(self, skill, result) -> None:
+        self.control_output = skill.last_output
+        self.last_wrench_world = self.robot.wrench().force_world
+        forces = skill.trace.force_norm  # one entry per 100 Hz control step
+        if len(forces) > self._forces_seen:
+            self.peak_force_n = max(self.peak_force_n or 0.0, float(max(forces[self._forces_seen :])))
+            self._forces_seen = len(forces)
+        if result.status == skills.FAILURE:
+            self._set_output("fault", skill.fault_kind or "failure")
+        elif result.status == skills.SUCCESS:
+            self._set_output("fault", "")
+
+
+class Release(SkillChain):
+    """Open the fingers, back off along the approach axis, return the arm home."""
+
+    INPUT_PORTS: dict = {}
+    OUTPUT_PORTS: dict = {}
+
+    def __init__(self, name: str, backoff: float = 0.15, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.backoff = float(backoff)
+
+    def make_skills(self):
+        return [skills.Release(backoff=self.backoff)]
+
+
+class FaultIs(RobotBehaviour):
+    """Condition: SUCCESS when the ``fault`` key holds ``kind`` (e.g. lost_grasp)."""
+
+    INPUT_PORTS = {"fault": PortInformation(data_type=str, description="fault written by AdaptiveOpen")}
+    OUTPUT_PORTS: dict = {}
+
+    def __init__(self, name: str, kind: str = "lost_grasp", **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.kind = kind
+
+    def update(self) -> Status:
+        fault = self.input_or_none("fault")
+        self.feedback_message = f"fault is {fault!r}"
+        return Status.SUCCESS if fault == self.kind else Status.FAILURE

@@ -1,0 +1,129 @@
+"""Base motion behaviours: turn in place (door search) and navigate in front of a door."""
+
+from __future__ import annotations
+
+import numpy as np
+from py_trees.ports import PortInformation
+
+from ..navigation import PathFollower, PlanningError, plan_path, wrap
+from ..skills.door_opening import standoff_base_pose
+from .base import RobotBehaviour, Status
+
+
+def facing_pose(point_world: np.ndarray, normal_world: np.ndarray, robot_xy: np.ndarray, distance: float, lateral: float = 0.0):
+    """Base pose (x, y, yaw) ``distance`` m in front of ``point_world`` on the robot's side
+    of the plane with normal ``normal_world``, shifted ``lateral`` m along the plane (to the
+    robot's left when facing it), heading towards the plane."""
+    n = np.array([normal_world[0], normal_world[1]])
+    n /= np.linalg.norm(n)
+    if np.dot(robot_xy - point_world[:2], n) < 0:
+        n = -n  # the side the robot stands on
+    left = np.array([n[1], -n[0]])  # facing -n, the left is -n rotated +90 deg
+    xy = point_world[:2] + distance * n + lateral * left
+    return float(xy[0]), float(xy[1]), float(np.arctan2(-n[1], -n[0]))
+
+
+class TurnInPlace(RobotBehaviour):
+    """Turn the base by ``angle`` rad (positive = counter-clockwise); SUCCESS when done."""
+
+    INPUT_PORTS: dict = {}
+    OUTPUT_PORTS: dict = {}
+
+    def __init__(self, name: str, angle: float = 0.6, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.angle = float(angle)
+        self._goal = 0.0
+
+    def initialise(self) -> None:
+        self._goal = wrap(self.robot.odometry().yaw + self.angle)
+        self.event(f"turning {np.rad2deg(self.angle):.0f} deg to search")
+
+    def update(self) -> Status:
+        odom = self.robot.odometry()
+        err = wrap(self._goal - odom.yaw)
+        if abs(err) < np.deg2rad(1.5) and abs(odom.omega) < 0.05:
+            self.robot.command_base(0.0, 0.0)
+            return Status.SUCCESS
+        self.robot.command_base(0.0, float(np.clip(1.5 * err, -0.8, 0.8)))
+        self.feedback_message = f"turning, {np.rad2deg(err):.0f} deg to go"
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if self.robot is not None:
+            self.robot.command_base(0.0, 0.0)
+
+
+class Navigate(RobotBehaviour):
+    """Plan on the static map and drive to a pose facing ``target`` (a door estimate
+    with ``center`` and ``normal``), ``distance`` m from it and ``lateral`` m to the
+    side. FAILURE when no path exists or the goal is blocked."""
+
+    INPUT_PORTS = {"target": PortInformation(data_type=object, description="DoorEstimate (world)")}
+    OUTPUT_PORTS = {"goal": PortInformation(data_type=tuple, required=False, description="(x, y, yaw) base goal")}
+
+    def __init__(self, name: str, distance: float = 2.0, lateral: float = 0.0, timeout: float = 60.0, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.distance, self.lateral, self.timeout = float(distance), float(lateral), float(timeout)
+        self._follower: PathFollower | None = None
+        self._error = ""
+        self._t0 = 0.0
+
+    def goal_for(self, target, robot_xy) -> tuple[float, float, float]:
+        return facing_pose(np.asarray(target.center), np.asarray(target.normal), robot_xy, self.distance, self.lateral)
+
+    def initialise(self) -> None:
+        self._follower, self._error = None, ""
+        self._t0 = self.robot.time
+        target = self.input_or_none("target")
+        if target is None:
+            self._error = "no target on the blackboard"
+            return
+        odom = self.robot.odometry()
+        goal = self.goal_for(target, odom.xy)
+        try:
+            path = plan_path(
+                self.robot.static_map(), odom.xy, np.array(goal[:2]), self.robot.dims.base_radius + 0.05,
+                start_radius=self.robot.dims.base_radius - 0.1,
+            )
+        except PlanningError as exc:
+            self._error = str(exc)
+            self.event(f"navigation failed: {exc}")
+            return
+        self._set_output("goal", goal)
+        self._follower = PathFollower(path, goal_yaw=goal[2])
+        self.event(f"driving to ({goal[0]:.2f}, {goal[1]:.2f}) m, yaw {np.rad2deg(goal[2]):.0f} deg, {len(path)} waypoints")
+
+    def update(self) -> Status:
+        if self._follower is None:
+            self.feedback_message = self._error
+            return Status.FAILURE
+        if self.robot.time - self._t0 > self.timeout:
+            self.event("navigation timed out")
+            return Status.FAILURE
+        v, omega, done = self._follower.command(self.robot.odometry())
+        self.robot.command_base(v, omega)
+        if done:
+            self.event("arrived")
+            return Status.SUCCESS
+        remaining = np.linalg.norm(self._follower.path[-1] - self.robot.odometry().xy)
+        self.feedback_message = f"{remaining:.2f} m to go"
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if self.robot is not None:
+            self.robot.command_base(0.0, 0.0)
+
+
+class NavigateToHandle(Navigate):
+    """Drive to the manipulation stand-off for ``target`` (a DoorTarget), where the
+    skills expect the base: :func:`dora_bt.skills.door_opening.standoff_base_pose`
+    (its defaults are tuned per opening direction, so the leaf's sweep clears the base)."""
+
+    INPUT_PORTS = {"target": PortInformation(data_type=object, description="DoorTarget")}
+    OUTPUT_PORTS = {"goal": PortInformation(data_type=tuple, required=False, description="(x, y, yaw) base goal")}
+
+    def __init__(self, name: str, timeout: float = 40.0, **kwargs):
+        super().__init__(name=name, timeout=timeout, **kwargs)
+
+    def goal_for(self, target, robot_xy):
+        return standoff_base_pose(target)

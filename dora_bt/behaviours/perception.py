@@ -1,0 +1,208 @@
+"""Perception behaviours: detect the door, re-measure from a better viewpoint when the
+view is poor, detect the handle and hinge. One camera frame per tick (non-blocking);
+estimates are fused over ``frames`` frames with median/MAD outlier rejection.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from py_trees.ports import PortInformation
+
+from .. import perception
+from ..navigation import PathFollower, PlanningError, plan_path
+from ..skills.door_opening import DoorTarget
+from .base import RobotBehaviour, Status
+
+
+class _FrameCollector(RobotBehaviour):
+    """Takes one RGB-D frame per tick and keeps the door estimates found in them.
+
+    The detector is perception's geometric RGB-D detector (no learned weights)."""
+
+    def __init__(self, name: str, frames: int = 3, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.frames = int(frames)
+        self.detector = perception.GeometricDoorDetector()
+        self._estimates: list = []
+        self._taken = 0
+        self.last_frame = None
+        self.last_detections: list = []  # 2-D detections of the latest frame, for the recorder
+
+    def _reset_collection(self) -> None:
+        self._estimates, self._taken = [], 0
+
+    def _collect(self) -> bool:
+        """Take a frame (its estimate, or None, in ``self.latest``); True once ``frames`` frames are in."""
+        self.robot.command_base(0.0, 0.0)  # hold still while looking
+        frame = self.robot.rgbd()
+        self.last_frame = frame
+        doors = [d for d in self.detector.detect(frame) if d.label == "door"]
+        self.last_detections = doors
+        estimate = None
+        for det in doors:
+            estimate = perception.estimate_door_from_detection(frame, det)
+            if estimate is not None:
+                self.last_detection = det
+                break
+        self._taken += 1
+        self.latest = estimate
+        if estimate is not None:
+            self._estimates.append(estimate)
+        return self._taken >= self.frames
+
+    def _fused(self):
+        if len(self._estimates) * 2 < self._taken:  # a door in fewer than half the frames: not trusted
+            return None
+        fused = perception.fuse_door_estimates(self._estimates)
+        return None if fused is None else fused.estimate
+
+
+class DetectDoor(_FrameCollector):
+    """Look for a door in ``frames`` frames; SUCCESS with ``door`` (DoorEstimate, world),
+    FAILURE when no door is seen (a valid outcome: the tree searches by turning)."""
+
+    INPUT_PORTS: dict = {}
+    OUTPUT_PORTS = {"door": PortInformation(data_type=object, required=False, description="DoorEstimate (world)")}
+
+    def initialise(self) -> None:
+        self._reset_collection()
+
+    def update(self) -> Status:
+        if not self._collect():
+            self.feedback_message = f"frame {self._taken}/{self.frames}, {len(self._estimates)} with a door"
+            return Status.RUNNING
+        door = self._fused()
+        if door is None:
+            self.feedback_message = "no door in view"
+            self.event(self.feedback_message)
+            return Status.FAILURE
+        self._set_output("door", door)
+        self.event(
+            f"door at ({door.center[0]:.2f}, {door.center[1]:.2f}, {door.center[2]:.2f}) m, "
+            f"width {door.width:.2f} m, hinge {door.hinge_side}, opens {door.opens}"
+        )
+        return Status.SUCCESS
+
+
+class RemeasureIfAtEdge(_FrameCollector):
+    """If the view of ``door`` is not to be trusted (at the image border, oblique, far),
+    drive to the viewpoint perception proposes and measure again; SUCCESS with the
+    (possibly refined) ``door``. FAILURE only if the viewpoint cannot be reached."""
+
+    INPUT_PORTS = {"door": PortInformation(data_type=object, description="DoorEstimate to check")}
+    OUTPUT_PORTS = {"refined": PortInformation(data_type=object, required=False, description="re-measured DoorEstimate")}
+
+    def __init__(self, name: str, frames: int = 3, **kwargs):
+        super().__init__(name=name, frames=frames, **kwargs)
+        self._phase = "check"
+        self._follower: PathFollower | None = None
+
+    def initialise(self) -> None:
+        self._reset_collection()
+        self._phase, self._follower = "check", None
+
+    def update(self) -> Status:
+        door = self.input_or_none("door")
+        if door is None:
+            self.feedback_message = "no door estimate to check"
+            return Status.FAILURE
+        if self._phase == "check":
+            # Judge the estimate against a fresh frame from where it was taken.
+            self._collect()
+            odom = self.robot.odometry()
+            detection = getattr(self, "last_detection", None) if self._estimates else None
+            view = perception.check_view(self.last_frame, door, detection, base_pose=(odom.x, odom.y, odom.yaw))
+            self._reset_collection()
+            if view.trusted:
+                self._set_output("refined", door)
+                self.event(f"view trusted ({view.viewing_angle_deg:.0f} deg, {view.distance:.1f} m): no re-measure")
+                return Status.SUCCESS
+            goal = view.proposed_pose
+            self.event(f"view not trusted ({', '.join(view.reasons)}): re-measuring from ({goal[0]:.2f}, {goal[1]:.2f}) m")
+            try:
+                path = plan_path(
+                    self.robot.static_map(), odom.xy, np.array(goal[:2]), self.robot.dims.base_radius + 0.05,
+                    start_radius=self.robot.dims.base_radius - 0.1,
+                )
+            except PlanningError as exc:
+                self.feedback_message = f"viewpoint unreachable: {exc}"
+                return Status.FAILURE
+            self._follower = PathFollower(path, goal_yaw=goal[2])
+            self._phase = "drive"
+        if self._phase == "drive":
+            v, omega, done = self._follower.command(self.robot.odometry())
+            self.robot.command_base(v, omega)
+            if not done:
+                self.feedback_message = "driving to the viewpoint"
+                return Status.RUNNING
+            self._phase = "look"
+        if not self._collect():
+            self.feedback_message = f"re-measuring, frame {self._taken}/{self.frames}"
+            return Status.RUNNING
+        refined = self._fused()
+        if refined is None:
+            self.feedback_message = "door lost from the new viewpoint"
+            return Status.FAILURE
+        self._set_output("refined", refined)
+        self.event(f"re-measured door at ({refined.center[0]:.2f}, {refined.center[1]:.2f}) m")
+        return Status.SUCCESS
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self.robot is not None:
+            self.robot.command_base(0.0, 0.0)
+
+
+class DetectHandle(_FrameCollector):
+    """From close up, measure the door again with its lever handle and hinge; SUCCESS
+    with ``handle`` (HandleEstimate), ``hinge`` (point on the hinge axis, world) and
+    ``target`` (the DoorTarget the manipulation behaviours act on)."""
+
+    INPUT_PORTS = {"door": PortInformation(data_type=object, description="DoorEstimate from afar")}
+    OUTPUT_PORTS = {
+        "handle": PortInformation(data_type=object, required=False, description="HandleEstimate (world)"),
+        "hinge": PortInformation(data_type=object, required=False, description="hinge axis point (world)"),
+        "target": PortInformation(data_type=DoorTarget, required=False, description="DoorTarget for manipulation"),
+    }
+
+    def __init__(self, name: str, frames: int = 5, **kwargs):
+        super().__init__(name=name, frames=frames, **kwargs)
+
+    def initialise(self) -> None:
+        self._reset_collection()
+        self._handles = []
+
+    def update(self) -> Status:
+        done = self._collect()
+        # Where to look for the lever: this frame's own door estimate, else the one from afar.
+        handle = perception.estimate_handle(self.last_frame, self.latest or self.get_input("door"))
+        if handle is not None:
+            self._handles.append(handle)
+        if not done:
+            self.feedback_message = f"frame {self._taken}/{self.frames}, {len(self._handles)} with a handle"
+            return Status.RUNNING
+        # Hinge and opening side: from these frames if the whole leaf was in view, else from afar.
+        door = self._fused() or self.get_input("door")
+        fused_handle = perception.fuse_handle_estimates(self._handles) if self._handles else None
+        if door is None or fused_handle is None or door.hinge_point is None or door.opens is None:
+            self.feedback_message = "no handle/hinge found"
+            self.event(self.feedback_message)
+            return Status.FAILURE
+        handle = fused_handle.estimate
+        n_view = door.normal_to_viewer
+        n_open = n_view if door.opens == "pull" else -n_view
+        target = DoorTarget(
+            p_handle_world=handle.grasp_point,
+            lever_dir_world=handle.lever_direction,
+            n_open_world=n_open,
+            p_hinge_world=door.hinge_point,
+            opens=door.opens,
+            handle_length=float(np.clip(handle.length, 0.05, 0.3)),
+        )
+        self._set_output("handle", handle)
+        self._set_output("hinge", door.hinge_point)
+        self._set_output("target", target)
+        self.event(
+            f"handle at ({handle.grasp_point[0]:.3f}, {handle.grasp_point[1]:.3f}, {handle.grasp_point[2]:.3f}) m, "
+            f"hinge {door.hinge_side}, door opens {door.opens}"
+        )
+        return Status.SUCCESS

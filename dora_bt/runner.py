@@ -1,0 +1,245 @@
+"""``dora-bt run``: one mission in the simulated world, scored against ground truth.
+
+Everything that can be wrong with the input is checked before the first file is
+written; the recording is written to ``<path>.part`` and renamed only when the run ends
+normally, so a failed start or a crash never leaves a half-written .rrd behind.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import py_trees
+
+from .errors import DoraError, InvalidSpec
+from .navigation import clearance_map
+from .tree import DEFAULT_TREE, TICK_DT, TREES_DIR, load_tree, tick_until_done
+
+RECORDINGS_DIR = TREES_DIR.parent / "recordings"
+DEFAULT_TIME_LIMIT = 240.0  # s of simulated time, unless the tree's SimTimeout says otherwise
+
+
+@dataclass(frozen=True)
+class Start:
+    """Robot start relative to the door: ``distance`` (m) from the door plane on the
+    robot's side, ``lateral`` (m) along the wall from the door's centre (to the robot's
+    left when facing the door), ``heading`` (rad) relative to facing the door."""
+
+    distance: float = 3.0
+    lateral: float = 0.0
+    heading: float = 0.0
+
+    def __post_init__(self):
+        if not 1.0 <= self.distance <= 6.0:
+            raise InvalidSpec("--start", "distance", self.distance, "1.0 to 6.0 m")
+        if abs(self.lateral) > 3.0:
+            raise InvalidSpec("--start", "lateral", self.lateral, "-3.0 to 3.0 m")
+        if abs(self.heading) > math.pi:
+            raise InvalidSpec("--start", "heading", self.heading, "-pi to pi rad")
+
+    @classmethod
+    def parse(cls, text: str | None) -> "Start":
+        if text is None:
+            return cls()
+        parts = text.split(",")
+        try:
+            values = [float(p) for p in parts]
+        except ValueError:
+            values = []
+        if len(values) != 3:
+            raise InvalidSpec("--start", "value", text, "three numbers d,lateral,heading (m, m, rad)")
+        return cls(*values)
+
+
+def start_pose(world, start: Start) -> tuple[float, float, float]:
+    """World base pose for ``start`` (scenario set-up: the door's true pose places the robot)."""
+    truth = world.truth.door()
+    n = truth.normal[:2] / np.linalg.norm(truth.normal[:2])
+    if truth.opens == "push":
+        n = -n  # the robot stands on the side the door opens away from
+    left = np.array([n[1], -n[0]])
+    xy = truth.center[:2] + start.distance * n + start.lateral * left
+    yaw = math.atan2(-n[1], -n[0]) + start.heading
+    return float(xy[0]), float(xy[1]), float(yaw)
+
+
+def run_mission(
+    tree_path=None,
+    scene: str = "workshop",
+    door=None,
+    start: Start = Start(),
+    seed: int | None = None,
+    record: str | Path | None = None,
+    time_limit: float | None = None,
+    progress: bool = False,
+) -> dict:
+    """Run a tree to SUCCESS, FAILURE or its time limit; return the outcome as a dict."""
+    from .recording import Recorder
+    from .world import World, build_scene
+
+    tree_path = Path(tree_path) if tree_path is not None else DEFAULT_TREE
+    root = load_tree(tree_path)
+    scene_obj = build_scene(scene, door=door, seed=seed)
+    world = World(scene_obj, seed=seed or 0)
+    pose = start_pose(world, start)
+    grid = world.robot.static_map()
+    i, j = grid.cell_of(pose[:2])
+    clearance = clearance_map(grid)
+    inside = 0 <= i < clearance.shape[0] and 0 <= j < clearance.shape[1]
+    if not inside or clearance[i, j] < world.robot.dims.base_width / 2:
+        raise DoraError(f"start ({pose[0]:.2f}, {pose[1]:.2f}) m puts the base inside an obstacle")
+    world.reset(base_pose=pose)
+    py_trees.blackboard.Blackboard.storage.clear()
+    tree = py_trees.trees.BehaviourTree(root)
+    tree.setup(robot=world.robot)
+    limit = time_limit or DEFAULT_TIME_LIMIT
+    handlers = []
+    recorder = None
+    part = None
+    if record is not None:
+        record = Path(record)
+        if record.suffix != ".rrd":
+            raise DoraError(f"--record must name a .rrd file, got {record}")
+        if not record.parent.is_dir():
+            raise DoraError(f"folder {record.parent} does not exist")
+        part = record.with_name(record.name + ".part")
+        recorder = Recorder(part, world)
+        handlers.append(recorder)
+    if progress:
+        handlers.append(Progress(world))
+    wall0 = time.perf_counter()
+    try:
+        status = tick_until_done(tree, world.robot, limit, post_tick=handlers, tick_dt=TICK_DT)
+        wall = time.perf_counter() - wall0
+        outcome = _outcome(tree, world, status, wall, record)
+        if recorder is not None:
+            recorder.event(f"mission {outcome['status']}: {outcome['reason']}")
+            recorder.close()
+            part.replace(record)
+    except BaseException:
+        if recorder is not None:
+            recorder.close()
+            part.unlink(missing_ok=True)
+        raise
+    finally:
+        world.close()
+    return outcome
+
+
+def _outcome(tree, world, status, wall: float, record) -> dict:
+    truth = world.truth.door()
+    nodes = list(tree.root.iterate())
+    reason = _reason(tree.root, status)
+    storage = py_trees.blackboard.Blackboard.storage
+
+    def find(name):
+        for key, value in storage.items():
+            if key.rsplit("/", 1)[-1] == name:
+                return value
+        return None
+
+    door, handle, hinge = find("door"), find("handle"), find("hinge")
+    hinge_point = None
+    for n in nodes:
+        out = getattr(n, "control_output", None)
+        if out is not None:
+            hinge_point = out.p_hinge_est
+    if hinge_point is None:
+        hinge_point = hinge
+
+    def err(a, b, planar=False):
+        if a is None:
+            return None
+        d = np.asarray(a, dtype=float) - b
+        return float(np.linalg.norm(d[:2] if planar else d))
+
+    peak = [getattr(n, "peak_force_n", None) for n in nodes]
+    peak = [p for p in peak if p is not None]
+    return {
+        "status": status.name,
+        "reason": reason,
+        "door_angle_deg": float(np.rad2deg(truth.angle)),
+        "sim_time_s": round(world.time, 3),
+        "wall_time_s": round(wall, 3),
+        "ticks": int(tree.count),
+        "peak_force_n": max(peak) if peak else None,
+        "door_center_error_m": err(getattr(door, "center", None), truth.center),
+        "handle_error_m": err(getattr(handle, "grasp_point", None), truth.handle_point_closed),
+        "hinge_error_m": err(hinge_point, truth.hinge_point, planar=True),
+        "recording": str(record) if record is not None else None,
+    }
+
+
+def _reason(root, status) -> str:
+    if status == py_trees.common.Status.SUCCESS:
+        return "door open"
+    if status == py_trees.common.Status.RUNNING:
+        return "time limit reached"
+    failed = [n for n in root.iterate() if n.status == py_trees.common.Status.FAILURE and not n.children]
+    for n in reversed(failed):
+        if n.feedback_message:
+            return f"{n.name}: {n.feedback_message}"
+    timed = [n for n in root.iterate() if getattr(n, "timed_out", False)]
+    if timed:
+        return timed[0].feedback_message
+    return failed[-1].name + " failed" if failed else "tree failed"
+
+
+class Progress:
+    """One status line on a terminal: phase, simulated time, door angle."""
+
+    def __init__(self, world, stream=sys.stderr):
+        self.world = world
+        self.stream = stream
+
+    def __call__(self, tree) -> None:
+        if tree.count % 10:
+            return
+        tip = tree.tip()
+        world = self.world
+        phase = tip.name.rsplit(".", 1)[-1] if tip else "-"
+        line = f"\r{phase:20.20s} t={world.time:6.1f} s  door {np.rad2deg(world.truth.door().angle):5.1f} deg"
+        self.stream.write(line)
+        self.stream.flush()
+
+
+def run_cli(args, door) -> int:
+    start = Start.parse(args.start)
+    if args.tree is not None and not Path(args.tree).is_file():
+        raise DoraError(f"tree file {args.tree} not found")
+    record = None
+    if not args.no_record:
+        if args.record:
+            record = Path(args.record)
+        else:
+            stem = Path(args.tree).stem if args.tree else DEFAULT_TREE.stem
+            RECORDINGS_DIR.mkdir(exist_ok=True)
+            record = RECORDINGS_DIR / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}.rrd"
+    outcome = run_mission(
+        args.tree,
+        scene=args.scene,
+        door=door,
+        start=start,
+        seed=args.seed,
+        record=record,
+        time_limit=args.time_limit,
+        progress=sys.stderr.isatty() and not args.json,
+    )
+    if sys.stderr.isatty() and not args.json:
+        sys.stderr.write("\n")
+    if args.json:
+        print(json.dumps(outcome))
+    else:
+        print(
+            f"{outcome['status']}: {outcome['reason']}; door at {outcome['door_angle_deg']:.1f} deg after "
+            f"{outcome['sim_time_s']:.1f} s simulated ({outcome['wall_time_s']:.1f} s wall, {outcome['ticks']} ticks)"
+        )
+        if outcome["recording"]:
+            print(f"recording: {outcome['recording']}  (open with: rerun {outcome['recording']})")
+    return 0 if outcome["status"] == "SUCCESS" else 1

@@ -117,7 +117,8 @@ def run_case(opens: str, offset_frac: float, force_feedback: bool, seed: int = 0
         "steps": steps,
         "message": seq.steps[-1][1].message if seq.steps else "",
         "wall_s": wall,
-        "hand_path_xy_m": np.asarray(log["hand"]).round(4).tolist(),
+        "hand_path_xy_m": np.asarray(log["hand"])[holding].round(4).tolist() if len(t) else [],
+        "initial_hinge_xy_m": p_hinge0[:2].tolist(),
         "true_hinge_xy_m": d.hinge_point[:2].tolist(),
         "radius_m": radius,
     }
@@ -128,48 +129,61 @@ def _case(args):
 
 
 def _draw(cases: list[dict], path: Path) -> None:
-    """Top view per door: true arc (grey), hand paths with (green) and without (red)
-    force feedback, the +-30 % (or largest) offsets drawn thickest; 1 px = 2 mm."""
+    """Top view per door (thesis Fig. 21): the true arc of the grasp point (grey, 0 to
+    100 deg), the hand's path while it held the handle for the largest offsets, with
+    (greens) and without (reds) force feedback, the true hinge (dot) and the initial
+    hinge estimates (crosses)."""
     import cv2
 
-    scale, pad, size = 500.0, 40, 560
+    size, pad = 560, 50
+    colours = {(True, 1): (40, 150, 40), (True, -1): (120, 200, 60), (False, 1): (40, 40, 210),
+               (False, -1): (30, 140, 250)}  # BGR
     panels = []
     for opens in ("pull", "push"):
-        img = np.full((size, size, 3), 255, np.uint8)
         sel = [c for c in cases if c["opens"] == opens]
         if not sel:
             continue
+        img = np.full((size, size, 3), 255, np.uint8)
+        biggest = max(abs(c["offset_frac"]) for c in sel)
+        sel = [c for c in sel if abs(c["offset_frac"]) == biggest]
         hinge = np.array(sel[0]["true_hinge_xy_m"])
         radius = sel[0]["radius_m"]
-        paths = [np.asarray(c["hand_path_xy_m"]) for c in sel if len(c["hand_path_xy_m"])]
-        pts = np.vstack(paths + [hinge[None]]) if paths else hinge[None]
-        lo = pts.min(axis=0) - 0.1
-        hi = pts.max(axis=0) + 0.1
-        s = min(scale, (size - 2 * pad) / max(hi - lo))
+        paths = [np.asarray(c["hand_path_xy_m"]) for c in sel if len(c["hand_path_xy_m"]) > 1]
+        inits = [np.asarray(c["initial_hinge_xy_m"]) for c in sel]
+        pts = np.vstack(paths + inits + [hinge[None]])
+        lo, hi = pts.min(axis=0) - 0.08, pts.max(axis=0) + 0.08
+        s = (size - 2 * pad) / max(hi - lo)
 
         def px(p):
-            p = np.asarray(p)
             return int(pad + (p[0] - lo[0]) * s), int(size - pad - (p[1] - lo[1]) * s)
 
-        th = np.linspace(0, 2 * np.pi, 361)
-        circle = hinge + radius * np.stack([np.cos(th), np.sin(th)], axis=1)
-        cv2.polylines(img, [np.array([px(p) for p in circle], np.int32)], False, (190, 190, 190), 1, cv2.LINE_AA)
+        start = paths[0][0] - hinge if paths else np.array([radius, 0.0])
+        a0 = math.atan2(start[1], start[0])
+        sense = 1.0
+        if paths and len(paths[0]) > 5:
+            later = paths[0][5] - hinge
+            sense = 1.0 if start[0] * later[1] - start[1] * later[0] > 0 else -1.0
+        th = a0 + sense * np.radians(np.linspace(0, 100, 101))
+        arc = hinge + radius * np.stack([np.cos(th), np.sin(th)], axis=1)
+        cv2.polylines(img, [np.array([px(p) for p in arc], np.int32)], False, (170, 170, 170), 3, cv2.LINE_AA)
         cv2.circle(img, px(hinge), 5, (0, 0, 0), -1)
-        biggest = max(abs(c["offset_frac"]) for c in sel)
-        for c in sel:
+        for c in sorted(sel, key=lambda c: c["force_feedback"]):  # feedback drawn on top
+            colour = colours[(c["force_feedback"], 1 if c["offset_frac"] > 0 else -1)]
+            cv2.drawMarker(img, px(c["initial_hinge_xy_m"]), colour, cv2.MARKER_CROSS, 12, 2)
             hand = np.asarray(c["hand_path_xy_m"])
-            if len(hand) < 2:
-                continue
-            colour = (40, 160, 40) if c["force_feedback"] else (40, 40, 210)
-            width = 2 if abs(c["offset_frac"]) == biggest else 1
-            cv2.polylines(img, [np.array([px(p) for p in hand], np.int32)], False, colour, width, cv2.LINE_AA)
-        cv2.putText(img, f"{opens} door: hand path (x, y in m), true arc grey", (10, 20),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
-        cv2.putText(img, "green: force feedback, red: none; dot: true hinge", (10, 40),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
-        bar0 = (pad, size - 15)
-        cv2.line(img, bar0, (pad + int(0.2 * s), size - 15), (0, 0, 0), 2)
-        cv2.putText(img, "0.2 m", (pad + int(0.2 * s) + 5, size - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
+            if len(hand) > 1:
+                cv2.polylines(img, [np.array([px(p) for p in hand], np.int32)], False, colour, 2, cv2.LINE_AA)
+        text = [f"{opens} door, top view (x, y in m); grey: true arc 0-100 deg",
+                f"hand paths, hinge estimate moved {biggest * 100:.0f} % of the radius:"]
+        for i, line in enumerate(text):
+            cv2.putText(img, line, (10, 18 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+        for i, ((ff, sign), colour) in enumerate(colours.items()):
+            y = 58 + 16 * i
+            cv2.line(img, (14, y - 4), (40, y - 4), colour, 2)
+            label = f"{'+' if sign > 0 else '-'}{biggest * 100:.0f} %, {'with' if ff else 'no'} force feedback"
+            cv2.putText(img, label, (46, y), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.line(img, (pad, size - 18), (pad + int(0.2 * s), size - 18), (0, 0, 0), 2)
+        cv2.putText(img, "0.2 m", (pad + int(0.2 * s) + 6, size - 13), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
         panels.append(img)
     if panels:
         ok, png = cv2.imencode(".png", np.hstack(panels))

@@ -232,3 +232,39 @@ def test_estimates_validate_their_fields(workshop):
         dataclasses.replace(est, center_confidence=1.5)
     with pytest.raises(InvalidSpec):
         HandleEstimate(np.zeros(3), np.array([1.0, 0.0, 0.0]), length=-0.1, standoff=0.06, confidence=0.5)
+
+
+def test_oblique_45_deg_is_flagged_and_remeasured(workshop, detector):
+    pose = _facing(workshop, 3.0, lateral=-3.0)  # 45 deg off the door's normal
+    frame = _look(workshop, pose)
+    est = estimate_door(frame, detector)
+    assert est is not None
+    view = check_view(frame, est, base_pose=pose)
+    assert "oblique" in view.reasons and view.viewing_angle_deg > 40.0
+    frame = _look(workshop, view.proposed_pose)
+    est = estimate_door(frame, detector)
+    view = check_view(frame, est, base_pose=view.proposed_pose)
+    assert view.trusted and view.viewing_angle_deg < 5.0
+    _assert_door(est, workshop.truth.door())
+
+
+def test_perception_imports_numpy_and_cv2_only():
+    import ast
+    from pathlib import Path
+
+    import dora_bt.perception as perception
+
+    allowed = {"numpy", "cv2", "dataclasses", "typing", "collections", "pathlib", "__future__", "ast"}
+    for path in Path(perception.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                if node.level > 0:  # relative: only the package's own or its parent's errors/interface
+                    assert node.level == 1 or node.module in ("errors", "interface"), (path.name, node.module)
+                    continue
+                names = [node.module]
+            else:
+                continue
+            for name in names:
+                assert name.split(".")[0] in allowed, (path.name, name)

@@ -65,7 +65,7 @@ class GeometricDoorDetector:
         resolution: float = 0.01,
         max_planes: int = 3,
         min_plane_blocks: int = 250,
-        max_range: float = 5.5,
+        max_range: float = 6.5,
         edge_step: float = 6.0,
         min_score: float = 0.3,
         floor_z: float = 0.0,

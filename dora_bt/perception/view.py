@@ -38,8 +38,8 @@ class ViewCheck:
     """The verdict on one measurement.
 
     ``trusted``: no reason to re-measure. ``reasons``: a subset of :data:`REASONS`.
-    ``viewing_angle_deg``: between the line of sight (camera to leaf centre) and the
-    leaf's normal. ``distance``: camera to the leaf's plane, m. ``proposed_pose``: a
+    ``viewing_angle_deg``: between the line of sight (leaf centre to camera) and the
+    leaf's normal, in the horizontal plane. ``distance``: camera to the leaf's plane, m. ``proposed_pose``: a
     better base pose (x, y, yaw), or None when trusted.
     """
 
@@ -58,15 +58,16 @@ class ViewCheck:
 
 
 def viewing_geometry(estimate: DoorEstimate, camera_position: np.ndarray | None = None) -> tuple[float, float]:
-    """(angle between line of sight and the leaf normal in degrees, camera distance to
-    the leaf's plane in m)."""
+    """(horizontal angle between the line of sight and the leaf's normal in degrees,
+    the camera's distance from the leaf's plane in m)."""
     cam = estimate.camera_position if camera_position is None else np.asarray(camera_position, float)
     n = estimate.normal_to_viewer
     los = cam - estimate.center
     dist = float(np.dot(los, n))
-    horiz = np.linalg.norm(los)
-    angle = float(np.degrees(np.arccos(np.clip(dist / max(horiz, 1e-9), -1.0, 1.0))))
-    return angle, abs(dist)
+    # In the horizontal plane: looking down from a camera above the leaf's centre is normal.
+    los_h, n_h = los[:2], n[:2] / max(np.linalg.norm(n[:2]), 1e-9)
+    cos = np.dot(los_h, n_h) / max(np.linalg.norm(los_h), 1e-9)
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))), abs(dist)
 
 
 def distance_to_see_leaf(

@@ -119,7 +119,8 @@ def tick_until_done(
     tick_dt: float = TICK_DT,
 ) -> py_trees.common.Status:
     """Tick ``tree`` every ``tick_dt`` s of robot time until it leaves RUNNING or
-    ``time_limit`` s pass (the root is then interrupted and the robot stopped)."""
+    ``time_limit`` s pass (the root is then preempted and the robot stopped).
+    Returns the root's last status: RUNNING means the time limit was reached."""
     t_end = robot.time + time_limit
     status = py_trees.common.Status.RUNNING
     while True:
@@ -130,7 +131,7 @@ def tick_until_done(
         if status != py_trees.common.Status.RUNNING:
             break
         if robot.time >= t_end:
-            tree.interrupt()
+            tree.root.stop(py_trees.common.Status.INVALID)  # preempt whatever runs: it stops its motion
             break
         robot.step(tick_dt)
     robot.stop()

@@ -104,6 +104,29 @@ def test_latch_that_does_not_release_trips_the_force_limit_and_the_arm_lets_go()
     assert np.linalg.norm(robot.hand_pose()[:3, 3] - world.truth.door().handle_point) > 0.08  # backed off
 
 
+def test_a_handle_pulled_out_of_the_fingers_is_reported_within_0p2_s():
+    # Same locked door with the default 80 N limit: the friction grasp gives first.
+    world = _world("pull", release_angle=0.7)
+    est, true = _target(world)
+    world.reset(base_pose=standoff_base_pose(true))
+    robot = world.robot
+    seen = {"collapsed": None, "reported": None}
+
+    def watch(skill, result):
+        if skill.name != "adaptive_open":
+            return
+        if seen["collapsed"] is None and robot.gripper_width() < 0.006:
+            seen["collapsed"] = robot.time
+        if seen["reported"] is None and "lost_grasp" in result.message:
+            seen["reported"] = robot.time
+
+    seq = open_door_sequence(robot, est, on_poll=watch)
+    assert seq.skill("adaptive_open").fault_kind == "lost_grasp", seq.steps
+    assert seen["collapsed"] is not None and seen["reported"] is not None
+    assert seen["reported"] - seen["collapsed"] <= 0.2
+    assert robot.gripper_width() > 0.05
+
+
 def test_grasp_on_empty_air_reports_a_miss():
     world = _world("pull")
     robot = world.robot

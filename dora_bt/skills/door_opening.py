@@ -50,7 +50,7 @@ from ..interface import Robot, Wrench
 RUNNING, SUCCESS, FAILURE = "running", "success", "failure"
 Z_WORLD = np.array([0.0, 0.0, 1.0])
 GRIPPER_OPEN = 0.11  # m, the RG2's full stroke (clipped by the robot anyway)
-DEFAULT_GRASP_YAW = {"pull": 0.0, "push": math.radians(25.0)}  # rad, see DoorTarget.grasp_pose
+DEFAULT_GRASP_YAW = {"pull": 0.0, "push": math.radians(40.0)}  # rad, see DoorTarget.grasp_pose
 
 
 @dataclass(frozen=True)
@@ -444,6 +444,11 @@ class _OpenLaw:
         self.fault_kind: str | None = None
         self.fault_time: float | None = None
         self.reached = False
+        # Travel of the hand along its path (m, horizontal): a 90 deg opening sweeps about
+        # radius * pi/2 whatever the hinge estimate does; see AdaptiveOpen.
+        self.radius0 = float(np.linalg.norm((T_start[:3, 3] - tg.p_hinge_world)[:2]))
+        self.travel = 0.0
+        self._p_prev = T_start[:3, 3].copy()
 
     def _stop(self, T_world_hand: np.ndarray, kind: str | None, message: str | None, t: float) -> None:
         # Hold where the hand *is*: the stiff arm would otherwise keep pressing.
@@ -469,6 +474,8 @@ class _OpenLaw:
             self._stop(T_world_hand, "control", str(e), t)
             return self.T_hold, False
         self.skill.last_output = out
+        self.travel += float(np.linalg.norm((T_world_hand[:3, 3] - self._p_prev)[:2]))
+        self._p_prev = T_world_hand[:3, 3].copy()
         self.p_cmd = self.p_cmd + out.v_ref * dt
         T = np.eye(4)
         T[:3, :3] = _rotation(Z_WORLD, out.hand_yaw_world) @ self.R0
@@ -484,6 +491,13 @@ class _OpenLaw:
         tr.force_norm.append(float(np.linalg.norm(force)))
         tr.door_angle_est.append(out.door_angle_est)
         if out.door_angle_est >= self.skill.target_angle + self.skill.angle_margin:
+            need = self.skill.min_travel_frac * self.radius0 * self.skill.target_angle
+            if self.travel < need:
+                # The estimate jumped (the hand stuck, its chords too short to mean much),
+                # not the door: fail rather than report an open door.
+                self._stop(T_world_hand, "estimate", f"door angle estimate {math.degrees(out.door_angle_est):.0f} deg "
+                           f"but the hand travelled only {self.travel:.2f} m (< {need:.2f} m)", t)
+                return self.T_hold, False
             self.reached = True
             self._stop(T, None, None, t)
         if self.skill.base == "follow":
@@ -537,11 +551,14 @@ class AdaptiveOpen(Skill):
     (filtered, tared) exceeds ``force_limit`` N, when the fingers collapse below
     ``lost_width`` m (lost grasp; reported within ``GraspMonitor.persist_s`` plus one
     control tick), when the hinge estimate comes within ``min_radius`` of the hand
-    (``ControlError``) or after ``timeout`` s.
+    (``ControlError``), when the estimated angle reaches the goal while the hand has
+    travelled less than ``min_travel_frac`` of the initial radius times the goal angle
+    (``"estimate"``: a hinge estimate that jumped while the arm was stuck, e.g. on the
+    door casing, would otherwise report an open door) or after ``timeout`` s.
 
     Logging attributes: ``last_output`` (the last :class:`ControlOutput`), ``trace``
     (:class:`OpenTrace`, per control tick), ``door_angle_est`` (rad), ``fault_kind``
-    (``None``, ``"force_limit"``, ``"lost_grasp"``, ``"control"``, ``"timeout"``),
+    (``None``, ``"force_limit"``, ``"lost_grasp"``, ``"control"``, ``"estimate"``, ``"timeout"``),
     ``fault_time`` and ``t_pull_start`` (s, robot time).
     """
 
@@ -552,9 +569,10 @@ class AdaptiveOpen(Skill):
                  T_start: np.ndarray | None = None, backoff: float = 0.12, timeout: float = 40.0,
                  base: str = "follow", reach: tuple[float, float] = (0.6, 0.95), bearing_max: float = math.pi,
                  base_gain: float = 1.0, base_speed: float = 0.3, base_turn_rate: float = 0.2,
-                 lost_width: float = 0.006, angle_margin: float = math.radians(5.0)):
+                 lost_width: float = 0.006, angle_margin: float = math.radians(5.0),
+                 min_travel_frac: float = 0.6):
         super().__init__()
-        self.lost_width, self.angle_margin = lost_width, angle_margin
+        self.lost_width, self.angle_margin, self.min_travel_frac = lost_width, angle_margin, min_travel_frac
         if base not in ("follow", "whole_body", "fixed"):
             raise InvalidSpec("AdaptiveOpen", "base", base, "'follow', 'whole_body' or 'fixed'")
         self.base, self.reach, self.bearing_max = base, reach, bearing_max

@@ -767,7 +767,8 @@ def estimate_handle(
     den = cv2.boxFilter(okf, -1, (5, 5), normalize=False)
     d_smooth = np.where(den >= 5, num / np.maximum(den, 1), 0.0)
     cand = ok & (d_smooth > proud[0]) & (d_smooth < proud[1])
-    cand &= (q[:, :, 1] > zone[0]) & (q[:, :, 1] < zone[1]) & (q[:, :, 0] > sL - 0.02) & (q[:, :, 0] < sR + 0.02)
+    # Inside the leaf: the casing beside a recessed (push) leaf stands proud of it too.
+    cand &= (q[:, :, 1] > zone[0]) & (q[:, :, 1] < zone[1]) & (q[:, :, 0] > sL + 0.015) & (q[:, :, 0] < sR - 0.015)
     n_lbl, lbl, stats, _ = cv2.connectedComponentsWithStats(cand.astype(np.uint8), connectivity=8)
     best = 0
     for j in np.argsort(-stats[1:, cv2.CC_STAT_AREA])[:5] + 1:
@@ -776,7 +777,8 @@ def estimate_handle(
         x, y, w, h = stats[j, :4]
         qs = q[y : y + h, x : x + w][lbl[y : y + h, x : x + w] == j]
         ext = np.ptp(qs[:, :2], axis=0)
-        if 0.04 < ext.max() < 0.4 and ext.min() < 0.08:
+        # A lever bar: 4-40 cm long, thin, nearer horizontal than vertical (even pressed).
+        if 0.04 < ext[0] < 0.4 and ext[1] < max(0.08, ext[0]):
             best = j
             break
     if best == 0:

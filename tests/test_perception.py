@@ -46,12 +46,20 @@ def workshop() -> World:
 
 
 @pytest.fixture(scope="module")
+def push_right() -> World:
+    return _world(door=DoorSpec(hinge="right", opens="push"))
+
+
+@pytest.fixture(scope="module")
 def detector() -> GeometricDoorDetector:
     return GeometricDoorDetector()
 
 
-def _look(world: World, pose):
+def _look(world: World, pose, seed: int = 0):
+    """A frame from base ``pose``; the depth noise is drawn from ``seed`` so that a test's
+    frames do not depend on which tests ran before it on the shared world."""
     world.reset(base_pose=pose)
+    world.rng = np.random.default_rng(seed)
     return world.robot.rgbd()
 
 
@@ -87,15 +95,21 @@ def test_facing_the_door_at_3m(workshop):
     assert check_view(frame, est, base_pose=workshop.scene.start).trusted
 
 
-def test_oblique_view_and_lateral_offset(workshop, detector):
-    pose = _facing(workshop, 3.0, lateral=1.5)  # ~27 deg off the door's normal
+@pytest.mark.parametrize("which,lateral", [("workshop", 1.5), ("push_right", -2.2)])
+def test_oblique_view_and_lateral_offset(which, lateral, detector, request):
+    # 27 and 36 deg off the door's normal. A push door's recessed leaf hides its near
+    # edge behind the casing's corner (5 cm at 36 deg): the estimate corrects for that.
+    workshop = request.getfixturevalue(which)
+    pose = _facing(workshop, 3.0, lateral=lateral)
     frame = _look(workshop, pose)
     dets = detector.detect(frame)
     assert len(dets) == 1
     est = estimate_door_from_detection(frame, dets[0])
     _assert_door(est, workshop.truth.door())
     view = check_view(frame, est, dets[0], base_pose=pose)
-    assert 20.0 < view.viewing_angle_deg < 30.0 and view.trusted
+    angle = np.degrees(np.arctan2(abs(lateral), 3.0))
+    assert abs(view.viewing_angle_deg - angle) < 2.0
+    assert view.trusted == (angle < 30.0)
 
 
 @pytest.mark.parametrize("hinge,opens", [("left", "pull"), ("right", "pull"), ("left", "push"), ("right", "push")])
@@ -111,23 +125,38 @@ def test_hinge_side_and_opening_direction(hinge, opens):
     assert (est.recess > 0.05) == (opens == "push")
 
 
-def test_handle_from_about_1m(workshop):
+@pytest.mark.parametrize("which", ["workshop", "push_right"])
+def test_handle_from_about_1m(which, request):
+    workshop = request.getfixturevalue(which)
     door = estimate_door(_look(workshop, workshop.scene.start))
     assert door.handle is not None  # seen coarsely from 3 m: where to go for a close look
     errors = []
     for distance, lateral in ((0.8, 0.0), (1.0, 0.1), (1.2, -0.1)):
-        # Camera ``distance`` m in front of the coarse handle (it is ~0.96 m ahead of the base).
+        # Camera ``distance`` m in front of the coarse handle (it is ~0.72 m ahead of the base).
         n = door.normal_to_viewer
         side = np.cross([0.0, 0.0, 1.0], n)
-        xy = door.handle.grasp_point[:2] + n[:2] * (distance + 0.96) + side[:2] * lateral
+        xy = door.handle.grasp_point[:2] + n[:2] * (distance + 0.72) + side[:2] * lateral
         frame = _look(workshop, (xy[0], xy[1], float(np.arctan2(-n[1], -n[0]))))
-        handle = estimate_handle(frame, door)
+        handle = estimate_handle(frame, door)  # (a push door's lever is on the recessed leaf)
         assert isinstance(handle, HandleEstimate)
         truth = workshop.truth.door()
         errors.append(np.linalg.norm(handle.grasp_point - truth.handle_point))
         assert np.dot(handle.lever_direction, truth.lever_direction) > 0.98
         assert abs(handle.standoff - 0.06) < 0.01
     assert np.median(errors) < HANDLE_TOL and max(errors) < 2 * HANDLE_TOL
+
+
+def test_a_lever_of_the_leafs_colour_is_found_in_depth(workshop, push_right, monkeypatch):
+    import dora_bt.perception.estimation as estimation
+
+    monkeypatch.setattr(estimation, "_find_handle_blob", lambda *args, **kwargs: None)
+    for world in (workshop, push_right):
+        est = estimate_door(_look(world, world.scene.start))
+        truth = world.truth.door()
+        assert est.hinge_side == truth.hinge_side
+        assert np.linalg.norm(est.hinge_point - truth.hinge_point) < HINGE_TOL
+        assert np.linalg.norm(est.handle.grasp_point - truth.handle_point) < 0.05
+        assert 0.0 < est.hinge_confidence <= 0.6  # less sure than a lever seen in colour
 
 
 @pytest.mark.parametrize(
@@ -165,7 +194,7 @@ def test_fusion_rejects_an_injected_outlier(workshop):
     estimates = []
     for k in range(5):
         pose = _facing(workshop, 3.0, lateral=0.1 * (k - 2))
-        estimates.append(estimate_door(_look(workshop, pose)))
+        estimates.append(estimate_door(_look(workshop, pose, seed=k)))
     good = estimates[2]
     shift = np.array([0.25, 0.0, 0.0])
     outlier = dataclasses.replace(good, center=good.center + shift, edges=good.edges + shift)

@@ -625,13 +625,15 @@ def estimate_door_from_detection(
 
     # Handle: a compact blob at handle height whose colour is not the leaf's.
     blob = _find_handle_blob(frame, pf, sL, sR, res, config)
+    if blob is None:  # a lever of the leaf's colour: look for it in depth
+        blob = _find_handle_in_depth(frame, pf, sL, sR, config)
     hinge_index = hinge_side = hinge_point = handle = None
     hinge_conf = 0.0
     if blob is not None:
         s_h, z_h, length, blob_conf = blob
         hinge_index = 0 if s_h - sL > sR - s_h else 1
         asym = abs((s_h - sL) - (sR - s_h)) / width
-        hinge_conf = float(np.clip(blob_conf * asym / 0.3, 0.0, 1.0))
+        hinge_conf = float(np.clip(min(blob_conf, asym / 0.3), 0.0, 1.0))
         s_hinge = sL if hinge_index == 0 else sR
         d_face = 0.0 if opens_towards is not False else -config.thickness_prior
         hinge_point = pf.to_world(s_hinge, z_h, d_face)
@@ -709,6 +711,57 @@ def _find_handle_blob(frame: RGBDFrame, pf: PlaneFrame, sL: float, sR: float, re
     z_c = z1 - (y + float(np.median(ys))) * res
     conf = float(np.clip(area * res * res / 0.002, 0.2, 1.0))
     return s_c, z_c, w * res, conf
+
+
+def _find_handle_in_depth(frame: RGBDFrame, pf: PlaneFrame, sL: float, sR: float, config: EstimatorConfig):
+    """(s, z, length, confidence) of the lever found as the most proud lever-sized patch
+    of the leaf at handle height, or None: the distance in front of the leaf's plane
+    along each ray, averaged over a box the size of part of a lever bar (1.5 x 8 cm; a
+    dropout is left out, not read as 0), must exceed 3.5 cm and 4.5 times its noise."""
+    K = frame.intrinsics
+    T = frame.T_world_camera
+    cam = T[:3, 3]
+    z0, z1 = config.handle_zone
+    corners = pf.to_world(np.array([sL, sR, sR, sL]), np.array([z1, z1, z0, z0]))
+    p_cam = (corners - cam) @ T[:3, :3]
+    if np.any(p_cam[:, 2] <= 0.1):
+        return None
+    uv = K.project(p_cam)
+    u0, v0 = np.floor(np.clip(uv.min(0), 0, [K.width - 1, K.height - 1])).astype(int)
+    u1, v1 = np.ceil(np.clip(uv.max(0), 0, [K.width, K.height])).astype(int)
+    if u1 - u0 < 10 or v1 - v0 < 5:
+        return None
+    depth = frame.depth[v0:v1, u0:u1]
+    vv, uu = np.mgrid[v0:v1, u0:u1]
+    rays = np.stack([(uu - K.cx) / K.fx, (vv - K.cy) / K.fy, np.ones(uu.shape)], -1)
+    n_cam = T[:3, :3].T @ pf.normal
+    z_plane = np.dot(pf.origin - cam, pf.normal) / (rays @ n_cam)
+    ok = (depth > 0).astype(np.float32)
+    proud = ((z_plane - depth) * ok).astype(np.float32)
+    dist = float(np.median(p_cam[:, 2]))
+    kh = max(3, int(round(0.015 * K.fy / dist)))
+    kw = max(5, int(round(0.08 * K.fx / dist)))
+    num = cv2.boxFilter(proud, -1, (kw, kh), normalize=False)
+    den = cv2.boxFilter(ok, -1, (kw, kh), normalize=False)
+    mean = np.where(den >= 0.5 * kw * kh, num / np.maximum(den, 1.0), 0.0)
+    # Keep to the leaf (not its casing) at handle height.
+    sz = pf.intersect_pixels(frame, uu.ravel(), vv.ravel()).reshape(uu.shape + (2,))
+    inside = (sz[..., 0] > sL + 0.03) & (sz[..., 0] < sR - 0.03) & (sz[..., 1] > z0) & (sz[..., 1] < z1)
+    mean = np.where(inside, mean, 0.0)
+    i, j = np.unravel_index(int(np.argmax(mean)), mean.shape)
+    noise = depth_sigma(dist, config.depth_sigma_k) / np.sqrt(kw * kh)
+    if mean[i, j] < max(0.035, 4.5 * noise):
+        return None
+    # The lever's extent: the proud run along the row of the peak.
+    row = mean[i] > 0.5 * mean[i, j]
+    lo, hi = j, j
+    while lo > 0 and row[lo - 1]:
+        lo -= 1
+    while hi < len(row) - 1 and row[hi + 1]:
+        hi += 1
+    s_lo, s_hi = sz[i, lo, 0], sz[i, hi, 0]
+    length = float(max(abs(s_hi - s_lo) - 0.08 + 0.015, 0.03))  # less the box's own width
+    return float((s_lo + s_hi) / 2), float(sz[i, j, 1]), length, float(np.clip(float(mean[i, j]) / 0.06, 0.2, 0.6))
 
 
 def estimate_handle(

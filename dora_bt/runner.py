@@ -177,18 +177,21 @@ def _outcome(tree, world, status, wall: float, record) -> dict:
 
 
 def _reason(root, status) -> str:
+    """Why the tree ended: the first failed node in tree order (its root cause: in a
+    Fallback the first child's failure, not the recovery's), leaves before composites."""
     if status == py_trees.common.Status.SUCCESS:
         return "door open"
     if status == py_trees.common.Status.RUNNING:
         return "time limit reached"
-    failed = [n for n in root.iterate() if n.status == py_trees.common.Status.FAILURE and not n.children]
-    for n in reversed(failed):
-        if n.feedback_message:
-            return f"{n.name}: {n.feedback_message}"
     timed = [n for n in root.iterate() if getattr(n, "timed_out", False)]
     if timed:
         return timed[0].feedback_message
-    return failed[-1].name + " failed" if failed else "tree failed"
+    failed = [n for n in root.iterate() if n.status == py_trees.common.Status.FAILURE]
+    for group in ([n for n in failed if not n.children], failed):
+        for n in group:
+            if n.feedback_message:
+                return f"{n.name.rsplit('.', 1)[-1]}: {n.feedback_message}"
+    return f"{failed[0].name.rsplit('.', 1)[-1]} failed" if failed else "tree failed"
 
 
 class Progress:

@@ -6,12 +6,12 @@
   <BehaviorTree ID="OpenDoor">
     <SimTimeout name="MissionTimeLimit" seconds="240">
       <Sequence name="Mission">
-        <!-- Search: look; if no door is seen, turn and look again (up to 10 turns). -->
-        <Retry name="SearchForDoor" num_failures="10">
+        <!-- Search: look; if no door is seen, turn left and right, ever wider, and look again. -->
+        <Retry name="SearchForDoor" num_failures="12">
           <Fallback name="LookOrTurn">
             <DetectDoor name="DetectDoor" frames="3" door="{door_seen}"/>
             <Inverter name="TurnThenLookAgain">
-              <TurnInPlace name="SearchTurn" angle="0.6"/>
+              <TurnInPlace name="SearchTurn" angle="0.6" sweep="true"/>
             </Inverter>
           </Fallback>
         </Retry>

@@ -24,19 +24,36 @@ def facing_pose(point_world: np.ndarray, normal_world: np.ndarray, robot_xy: np.
 
 
 class TurnInPlace(RobotBehaviour):
-    """Turn the base by ``angle`` rad (positive = counter-clockwise); SUCCESS when done."""
+    """Turn the base in place; SUCCESS when done.
+
+    With ``sweep`` false every run turns by ``angle`` rad (positive = counter-clockwise).
+    With ``sweep`` true (a search) the runs look left and right of where the first began,
+    ever wider: headings ``+a, -a, +2a, -2a, ...`` (``a = angle``), so a door just out of
+    view on either side is found in one or two turns and the full circle in 2*pi/a.
+    """
 
     INPUT_PORTS: dict = {}
     OUTPUT_PORTS: dict = {}
 
-    def __init__(self, name: str, angle: float = 0.6, **kwargs):
+    def __init__(self, name: str, angle: float = 0.6, sweep: bool = False, **kwargs):
         super().__init__(name=name, **kwargs)
         self.angle = float(angle)
+        self.sweep = sweep if isinstance(sweep, bool) else str(sweep).lower() == "true"
         self._goal = 0.0
+        self._runs = 0
+        self._yaw0 = 0.0
 
     def initialise(self) -> None:
-        self._goal = wrap(self.robot.odometry().yaw + self.angle)
-        self.event(f"turning {np.rad2deg(self.angle):.0f} deg to search")
+        yaw = self.robot.odometry().yaw
+        if not self.sweep:
+            self._goal = wrap(yaw + self.angle)
+        else:
+            if self._runs == 0:
+                self._yaw0 = yaw
+            k = self._runs // 2 + 1
+            self._goal = wrap(self._yaw0 + (k if self._runs % 2 == 0 else -k) * self.angle)
+            self._runs += 1
+        self.event(f"turning to {np.rad2deg(self._goal):.0f} deg to search")
 
     def update(self) -> Status:
         odom = self.robot.odometry()
@@ -44,7 +61,7 @@ class TurnInPlace(RobotBehaviour):
         if abs(err) < np.deg2rad(1.5) and abs(odom.omega) < 0.05:
             self.robot.command_base(0.0, 0.0)
             return Status.SUCCESS
-        self.robot.command_base(0.0, float(np.clip(1.5 * err, -0.8, 0.8)))
+        self.robot.command_base(0.0, float(np.clip(1.5 * err, -1.0, 1.0)))
         self.feedback_message = f"turning, {np.rad2deg(err):.0f} deg to go"
         return Status.RUNNING
 

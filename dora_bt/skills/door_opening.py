@@ -1,8 +1,9 @@
 r"""Door opening as non-blocking skills on the :class:`dora_bt.interface.Robot`.
 
 Each step of the motion is a :class:`Skill`: ``start(robot)`` commands it,
-``poll(robot)`` only reads the robot and returns a :class:`SkillResult`
-(``"running"``, ``"success"`` or ``"failure"``), ``abort(robot)`` stops it safely.
+``poll(robot)`` never blocks: it reads the robot, at most moves a persisting set-point
+along (the gripper's closing ramp, the lever's arc) and returns a :class:`SkillResult`
+(``"running"``, ``"success"`` or ``"failure"``); ``abort(robot)`` stops it safely.
 A py_trees behaviour maps ``initialise -> start``, ``update -> poll`` and
 ``terminate(INVALID) -> abort``. Skills never see the simulator's ground truth:
 they get a :class:`DoorTarget` (filled from perception) and the robot's own sensors.
@@ -13,12 +14,15 @@ The steps, in order (:func:`door_opening_skills`)::
     MoveIn            hand onto the bar (the hand frame's origin on the bar's axis)
     Grasp             close; a miss is an (almost) empty-closed final width
     Unlatch           turn the lever down along its arc about the spindle
-    AdaptiveOpen      the adaptive arc (dora_bt.control), whole-body IK, 100 Hz
+    AdaptiveOpen      the adaptive arc (dora_bt.control) at 100 Hz in the robot's loop,
+                      the base following (AdaptiveOpen's ``base`` option)
     Release           open the fingers and back off along the approach axis
 
 Grasp frame (interface conventions): hand z = approach = into the door face on the
 robot's side, hand y = the fingers' closing axis = world down (the wrist camera then
-sits above the housing), hand x = y x z, along the bar.
+sits above the housing), hand x = y x z, along the bar; for push doors the hand is
+yawed 40 deg about the vertical (:data:`DEFAULT_GRASP_YAW`) so that the wrist clears
+the latch-side jamb as it follows the handle through the doorway.
 
 Lever kinematics. The bar turns about the spindle axis (the leaf normal). With
 ``l`` the unit bar direction (spindle -> free end) and ``a = z_world x l``, a turn of
@@ -555,6 +559,11 @@ class AdaptiveOpen(Skill):
     travelled less than ``min_travel_frac`` of the initial radius times the goal angle
     (``"estimate"``: a hinge estimate that jumped while the arm was stuck, e.g. on the
     door casing, would otherwise report an open door) or after ``timeout`` s.
+
+    Known limit: the friction grasp creeps along the bar under the law's radial
+    tension (``f_radial_desired``, 2 N): on the 0.9 m pull door the hand ends 5-11 mm
+    further out along the bar after 90 deg (push: 2-5 mm); about 0.75 mm less per N
+    less tension. Speed and sensor noise do not change it.
 
     Logging attributes: ``last_output`` (the last :class:`ControlOutput`), ``trace``
     (:class:`OpenTrace`, per control tick), ``door_angle_est`` (rad), ``fault_kind``

@@ -297,3 +297,16 @@ def test_perception_imports_numpy_and_cv2_only():
                 continue
             for name in names:
                 assert name.split(".")[0] in allowed, (path.name, name)
+
+
+def test_a_box_only_detection_is_measured_too(workshop, detector):
+    """A YOLO-style box (no mask) around the casing, off by a few pixels: the plane comes
+    from the box's inner part and the edges from colour, not from the box's corners."""
+    from dora_bt.perception import Detection2D
+
+    frame = _look(workshop, _facing(workshop, 3.5, lateral=0.5))
+    det = detector.detect(frame)[0]
+    box = Detection2D("door", 0.8, det.x0 - 12, max(det.y0 - 9, 0), det.x1 + 6, det.y1)
+    est = estimate_door_from_detection(frame, box)
+    _assert_door(est, workshop.truth.door())
+    assert est.hinge_side == "left"

@@ -16,10 +16,16 @@ standing on the floor in (or a few cm behind) a vertical plane, bounded by colou
    region is tested as a leaf: its width, its top (a real edge at door height, or cut
    by the image's top), its bottom (near the floor, or cut by the image's bottom),
    straight vertical sides, a nearly full bounding box, at least one side that is a
-   real edge (not the image border).
+   real edge (not the image border). A region cut by the image on one side *and* at
+   the top could as well be the wall beside a casing: it must hold a lever-sized hole
+   at handle height (the handle) to count.
 
-The score says how door-like the region is (1 = every test passes with margin). The
-mask of each :class:`Detection2D` is the leaf's quadrilateral in the image.
+The score (0-1) grows with the fill of the bounding box, the share of the outline
+(left, right, top, handle) actually seen and the height in view. The mask of each
+:class:`Detection2D` is the leaf's quadrilateral in the image.
+
+Tested for no false detections on walls, corners and furniture of every scene (random
+poses, random looks), and for every view of the issue's grid where the leaf is in view.
 """
 
 from __future__ import annotations
@@ -212,7 +218,7 @@ class GeometricDoorDetector:
             return None
         t_lo, t_hi = self.top_range
         if top:
-            if not t_lo <= z_top + self.floor_z <= t_hi:
+            if not t_lo <= z_top - self.floor_z <= t_hi:
                 return None
         elif z_top < self.floor_z + 1.5:
             return None

@@ -286,7 +286,7 @@ def ransac_plane(
     anchors = points[idx[good, 0]]
     offsets = np.einsum("ij,ij->i", normals, anchors)
     # Score the hypotheses on at most 800 points; the winner's inliers on all of them.
-    sub = rng.choice(n_pts, size=min(n_pts, 800), replace=False) if n_pts > 800 else np.arange(n_pts)
+    sub = rng.integers(0, n_pts, size=800) if n_pts > 800 else np.arange(n_pts)
     resid = np.abs(points[sub] @ normals.T - offsets)  # (n, K)
     counts = (resid < tol[sub, None]).sum(0)
     best = int(np.argmax(counts))
@@ -688,11 +688,13 @@ def _find_handle_blob(frame: RGBDFrame, pf: PlaneFrame, sL: float, sR: float, re
     img, ok, _ = rectify(frame, pf, S0, S1, z0 - k * res, z1 + k * res, res)
     if ok.mean() < 0.5:
         return None
-    rgb = img.astype(np.float32)
-    mid = rgb[k:-k]
-    dist = np.minimum(np.linalg.norm(mid - rgb[: -2 * k], axis=2), np.linalg.norm(mid - rgb[2 * k :], axis=2))
+    mid = img[k:-k]
+    up = cv2.absdiff(mid, img[: -2 * k])
+    down = cv2.absdiff(mid, img[2 * k :])
+    # The largest channel difference, to the leaf above and to the leaf below.
+    dist = cv2.min(cv2.max(cv2.max(up[..., 0], up[..., 1]), up[..., 2]), cv2.max(cv2.max(down[..., 0], down[..., 1]), down[..., 2]))
     ok = ok[k:-k] & ok[: -2 * k] & ok[2 * k :]
-    mask = ((dist > 15.0) & ok).astype(np.uint8)  # RGB units
+    mask = ((dist > 12) & ok).astype(np.uint8)  # RGB units (0-255)
     n, lbl, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     best, best_score = None, 0.0
     for j in range(1, n):
@@ -774,7 +776,8 @@ def estimate_handle(
 ) -> HandleEstimate | None:
     """The lever handle measured close up (0.5-1.5 m) from depth, given the door.
 
-    The door estimate only says where to look: the leaf's plane is refitted locally (the
+    The door estimate only says where to look (around its coarse lever, if it has one,
+    else the whole leaf at handle height): the leaf's plane is refitted locally (the
     inverse-depth fit of :func:`fit_leaf_plane`, handle points fall out as outliers).
     The lever is the largest lever-shaped connected set of pixels standing ``proud`` m in
     front of that plane at heights ``zone`` m within the leaf, on the 5x5 normalised
@@ -791,7 +794,13 @@ def estimate_handle(
     cam = T[:3, 3]
     pf = PlaneFrame.from_plane(door.center, door.normal_to_viewer, cam)
     sL, sR = sorted(pf.to_plane(door.edges)[:, 0])
-    corners = pf.to_world(np.array([sL, sR, sR, sL]), np.array([zone[1], zone[1], zone[0], zone[0]]), 0.05)
+    # Where to look: around the lever seen from afar, if it was, else all of the zone.
+    a0, a1, b0, b1 = sL, sR, zone[0], zone[1]
+    if door.handle is not None:
+        s_h, z_h = pf.to_plane(door.handle.grasp_point)[:2]
+        a0, a1 = max(sL, s_h - 0.25), min(sR, s_h + 0.25)
+        b0, b1 = max(zone[0], z_h - 0.15), min(zone[1], z_h + 0.15)
+    corners = pf.to_world(np.array([a0, a1, a1, a0]), np.array([b1, b1, b0, b0]), 0.05)
     p_cam = (corners - cam) @ T[:3, :3]
     if np.any(p_cam[:, 2] <= 0.1):
         return None

@@ -18,6 +18,7 @@ from dora_bt.skills import (
     DoorTarget,
     Grasp,
     MoveHand,
+    door_opening_skills,
     SkillResult,
     open_door_sequence,
     run_skill,
@@ -39,8 +40,8 @@ def _target(world: World, hinge_offset_frac: float = 0.0) -> tuple[DoorTarget, D
     radius = float(np.linalg.norm(along))
     spec = world.scene.door.spec
     true = DoorTarget(d.handle_point, d.lever_direction, d.normal, d.hinge_point, d.opens, spec.handle_length)
-    est = DoorTarget(d.handle_point, d.lever_direction, d.normal, d.hinge_point + along / radius * hinge_offset_frac * radius,
-                     d.opens, spec.handle_length)
+    p_hinge = d.hinge_point + along / radius * hinge_offset_frac * radius
+    est = DoorTarget(d.handle_point, d.lever_direction, d.normal, p_hinge, d.opens, spec.handle_length)
     return est, true
 
 
@@ -81,9 +82,14 @@ def test_pull_door_opens_from_a_20_percent_hinge_offset():
 
 
 def test_push_door_opens_and_the_base_follows_into_the_doorway():
+    # Each skill started on its own, as the behaviour tree runs them (no wiring between
+    # the steps: AdaptiveOpen takes the grasp width and start pose from the robot).
     world = _world("push")
-    seq, _ = _open(world, -0.1)
-    assert seq.success, seq.steps
+    est, true = _target(world, -0.1)
+    world.reset(base_pose=standoff_base_pose(true))
+    for skill in door_opening_skills(est):
+        result = run_skill(world.robot, skill)
+        assert result.status == "success", (skill.name, result)
     assert math.degrees(world.truth.door().angle) >= 90.0
     # the base drove towards the wall (y 4.0 - 4.12) from 3.17 m
     assert world.truth.base_pose()[1] > 3.5
@@ -125,6 +131,29 @@ def test_a_handle_pulled_out_of_the_fingers_is_reported_within_0p2_s():
     assert seen["collapsed"] is not None and seen["reported"] is not None
     assert seen["reported"] - seen["collapsed"] <= 0.2
     assert robot.gripper_width() > 0.05
+
+
+def test_abort_stops_the_pull_where_it_is():
+    world = _world("pull")
+    est, true = _target(world, 0.1)
+    world.reset(base_pose=standoff_base_pose(true))
+    robot = world.robot
+    steps = door_opening_skills(est)
+    for skill in steps[:4]:
+        assert run_skill(robot, skill).status == "success"
+    opener = steps[4]
+    opener.start(robot)
+    for _ in range(60):  # 3 s into the pull
+        robot.step(0.05)
+        assert opener.poll(robot).status == "running"
+    opener.abort(robot)
+    robot.step(0.3)
+    p = robot.hand_pose()[:3, 3]
+    angle = world.truth.door().angle
+    robot.step(1.0)
+    assert np.linalg.norm(robot.hand_pose()[:3, 3] - p) < 0.005
+    assert abs(world.truth.door().angle - angle) < math.radians(1.0)
+    assert abs(robot.odometry().v) < 0.01 and robot.gripper_width() > 0.008  # still holding
 
 
 def test_grasp_on_empty_air_reports_a_miss():

@@ -254,8 +254,10 @@ def run(args) -> int:
               f"{_fmt(c['grasp_slip_m'] * 1e3, '7.1f'):>7}  {c['fault'] or ''}")
     for key, s in summary.items():
         print(f"{key:20} success {s['success']:>6}  max t90 {_fmt(s['max_time_to_90_s'], '.1f')} s  "
-              f"max peak {_fmt(s['max_peak_force_n'], '.1f')} N  max |medFr - 2| {_fmt(s['max_abs_median_radial_error_n'], '.1f')} N  "
+              f"max peak {_fmt(s['max_peak_force_n'], '.1f')} N  "
+              f"max |medFr - 2| {_fmt(s['max_abs_median_radial_error_n'], '.1f')} N  "
               f"max final/initial hinge error {_fmt(s['max_final_over_initial_hinge_error'], '.2f')}  "
               f"max slip {_fmt((s['max_grasp_slip_m'] or float('nan')) * 1e3, '.1f')} mm")
-    print(f"wrote {out / 'hinge_offset.csv'} and {out / 'hinge_offset_paths.png'} ({wall:.0f} s wall, {workers} workers)")
+    print(f"wrote {out / 'hinge_offset.csv'} and {out / 'hinge_offset_paths.png'} "
+          f"({wall:.0f} s wall, {workers} workers)")
     return 0

@@ -357,7 +357,8 @@ class Grasp(Skill):
         self.grasp_width = w
         if w < self.min_width:
             robot.command_gripper(GRIPPER_OPEN)
-            return SkillResult(FAILURE, f"grasp: missed, fingers closed to {w * 1e3:.1f} mm (< {self.min_width * 1e3:.0f} mm)")
+            return SkillResult(FAILURE, f"grasp: missed, fingers closed to {w * 1e3:.1f} mm "
+                                        f"(< {self.min_width * 1e3:.0f} mm)")
         return SkillResult(SUCCESS, f"grasp: holding at {w * 1e3:.1f} mm")
 
 

@@ -73,7 +73,8 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--record", default=None, metavar="PATH", help="Rerun recording path (.rrd)")
     rec.add_argument("--no-record", action="store_true", help="do not record")
     run.add_argument("--json", action="store_true", help="print one JSON object with the outcome")
-    run.add_argument("--time-limit", type=float, default=None, help="simulated seconds (default: the tree's)")
+    run.add_argument("--time-limit", type=float, default=None, help="simulated seconds (default: 240)")
+    run.add_argument("--snapshot", default=None, metavar="PNG", help="write overview pictures of the start, grasp and end")
     run.set_defaults(func=cmd_run)
 
     sc = sub.add_parser("scene", help="render a scene: overview and wrist camera side by side")

@@ -27,10 +27,12 @@ import py_trees
 import rerun as rr
 import rerun.blueprint as rrb
 
+TRUTH, ESTIMATE = (60, 180, 75), (50, 120, 230)
 ARROW_COLOURS = {  # thesis Fig. 21: green with force feedback, red without
     "world/hand/v_ref": (60, 200, 60),
     "world/hand/v_ref_no_feedback": (220, 50, 50),
     "world/hand/wrench": (230, 130, 30),
+    "world/estimate/hinge": ESTIMATE,
 }
 FLUSH_TICKS = 200  # ticks of series buffered before they are written
 STATUS_COLOURS = {
@@ -74,11 +76,14 @@ class Recorder:
     """
 
     def __init__(self, path: str | Path, world: Any, application_id: str = "dora-bt"):
-        from .world.sim import body_poses, geom_visuals
+        from .world.sim import body_names, body_poses, geom_visuals
 
         self.path = Path(path)
         self.world = world
         self._body_poses = body_poses
+        self._body_entities = [f"world/{name}" for name in body_names(world.model)]
+        self._body_rows: list[np.ndarray] = []  # one (nbody, 7) array per tick, wxyz
+        self._body_ticks: list[tuple[int, float]] = []
         self.rec = rr.RecordingStream(application_id)
         self.rec.save(str(self.path), default_blueprint=default_blueprint())
         self.tick = 0
@@ -89,6 +94,7 @@ class Recorder:
         # Per-tick series (body transforms, scalars) go out in columns every FLUSH_TICKS
         # ticks: one send per entity instead of one log call per entity and tick.
         self._series: dict[str, tuple[str, list, list, list]] = {}
+        self._nodes: list | None = None
         self._log_static(geom_visuals(world.model))
 
     # -- once ------------------------------------------------------------------
@@ -140,12 +146,14 @@ class Recorder:
     # -- every tick ---------------------------------------------------------------
     def __call__(self, tree: py_trees.trees.BehaviourTree) -> None:
         rec, world = self.rec, self.world
+        if self._nodes is None:
+            self._nodes = list(tree.root.iterate())  # the tree's shape does not change
         rec.set_time("tick", sequence=self.tick)
         rec.set_time("sim_time", duration=world.time)
         self._log_tree(tree)
         self._log_blackboard()
-        for name, (pos, quat) in self._body_poses(world).items():
-            self._append("transform", f"world/{name}", np.concatenate([pos, xyzw(quat)]))
+        self._body_rows.append(self._body_poses(world))
+        self._body_ticks.append((self.tick, world.time))
         self._log_camera(tree)
         self._log_door(tree)
         self._append("scalar", "plots/base_speed_m_s", world.robot.odometry().v)
@@ -160,15 +168,24 @@ class Recorder:
         series[3].append(value)
 
     def _flush(self) -> None:
+        if self._body_rows:
+            poses = np.stack(self._body_rows)  # (ticks, bodies, 7)
+            ticks, times = zip(*self._body_ticks)
+            indexes = [rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("sim_time", duration=times)]
+            for b, entity in enumerate(self._body_entities):
+                quat_xyzw = poses[:, b, [4, 5, 6, 3]]
+                columns = rr.Transform3D.columns(translation=poses[:, b, :3], quaternion=quat_xyzw)
+                self.rec.send_columns(entity, indexes=indexes, columns=columns)
+            self._body_rows.clear(), self._body_ticks.clear()
         for entity, (kind, ticks, times, values) in self._series.items():
             if not ticks:
                 continue
             indexes = [rr.TimeColumn("tick", sequence=ticks), rr.TimeColumn("sim_time", duration=times)]
             v = np.asarray(values, dtype=float)
-            if kind == "transform":
-                columns = rr.Transform3D.columns(translation=v[:, :3], quaternion=v[:, 3:])
-            elif kind == "arrow":
+            if kind == "arrow":
                 columns = rr.Arrows3D.columns(origins=v[:, :3], vectors=v[:, 3:])
+            elif kind == "point":
+                columns = rr.Points3D.columns(positions=v)
             else:
                 columns = rr.Scalars.columns(scalars=v)
             self.rec.send_columns(entity, indexes=indexes, columns=columns)
@@ -176,7 +193,7 @@ class Recorder:
 
     def _log_tree(self, tree) -> None:
         rec = self.rec
-        nodes = list(tree.root.iterate())
+        nodes = self._nodes
         ids = [str(n.id) for n in nodes]
         status = [n.status.name for n in nodes]
         if self.tick == 0:
@@ -228,7 +245,7 @@ class Recorder:
             rec.log("world/camera/image", rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
         depth_mm = (frame.depth[::2, ::2] * 1000).astype(np.uint16)
         rec.log("world/camera_depth/depth", rr.DepthImage(depth_mm, meter=1000.0))
-        detections = [d for n in tree.root.iterate() for d in getattr(n, "last_detections", ())]
+        detections = [d for n in self._nodes for d in getattr(n, "last_detections", ())]
         if detections:
             rec.log(
                 "world/camera/image/detections",
@@ -243,25 +260,23 @@ class Recorder:
         rec = self.rec
         truth = self.world.truth.door()
         self._append("scalar", "plots/door_angle_deg", np.rad2deg(truth.angle))
-        if self._changed("truth", (round(truth.angle, 4), round(truth.lever_angle, 4))):
-            rec.log("world/truth/door", rr.Arrows3D(origins=[truth.center], vectors=[0.3 * truth.normal], colors=[(60, 180, 75)]))
-            rec.log("world/truth/handle", rr.Points3D([truth.handle_point], radii=[0.015], colors=[(60, 180, 75)]))
-            rec.log(
-                "world/truth/hinge",
-                rr.LineStrips3D([[truth.hinge_point - [0, 0, 1.0], truth.hinge_point + [0, 0, 1.0]]], colors=[(60, 180, 75)]),
-            )
+        if self.tick == 0:  # the closed door's pose and hinge axis do not move
+            rec.log("world/truth/door", rr.Arrows3D(origins=[truth.center], vectors=[0.3 * truth.normal], colors=[TRUTH]))
+            rec.log("world/truth/hinge", rr.Arrows3D(origins=[truth.hinge_point - [0, 0, 1.0]], vectors=[[0, 0, 2.0]], colors=[TRUTH]))
+            rec.log("world/truth/handle", rr.Points3D.from_fields(radii=[0.015], colors=[TRUTH]), static=True)
+        self._append("point", "world/truth/handle", truth.handle_point)
         storage = py_trees.blackboard.Blackboard.storage
         door = _find(storage, "door")
         if door is not None and hasattr(door, "center") and self._changed("door", door):
             rec.log(
                 "world/estimate/door",
-                rr.Arrows3D(origins=[door.center], vectors=[0.3 * np.asarray(door.normal)], colors=[(50, 120, 230)]),
+                rr.Arrows3D(origins=[door.center], vectors=[0.3 * np.asarray(door.normal)], colors=[ESTIMATE]),
             )
         handle = _find(storage, "handle")
         if handle is not None and hasattr(handle, "grasp_point") and self._changed("handle", handle):
-            rec.log("world/estimate/handle", rr.Points3D([handle.grasp_point], radii=[0.015], colors=[(50, 120, 230)]))
+            rec.log("world/estimate/handle", rr.Points3D([handle.grasp_point], radii=[0.015], colors=[ESTIMATE]))
         hinge_point = _find(storage, "hinge")
-        for node in tree.root.iterate():
+        for node in self._nodes:
             out = getattr(node, "control_output", None)
             if out is None or not self._changed(f"control/{node.name}", out):
                 continue
@@ -276,7 +291,7 @@ class Recorder:
                 self._append("arrow", "world/hand/wrench", np.concatenate([hand, 0.01 * wrench]))
         if hinge_point is not None and self._changed("hinge", hinge_point):
             p = np.asarray(hinge_point, dtype=float)
-            rec.log("world/estimate/hinge", rr.LineStrips3D([[p - [0, 0, 1.0], p + [0, 0, 1.0]]], colors=[(50, 120, 230)]))
+            self._append("arrow", "world/estimate/hinge", np.concatenate([p - [0, 0, 1.0], [0.0, 0.0, 2.0]]))
             self._append("scalar", "plots/hinge_error_m", np.linalg.norm((p - truth.hinge_point)[:2]))
 
     def _changed(self, key: str, value) -> bool:

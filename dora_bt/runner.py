@@ -78,8 +78,11 @@ def run_mission(
     record: str | Path | None = None,
     time_limit: float | None = None,
     progress: bool = False,
+    snapshot: str | Path | None = None,
 ) -> dict:
-    """Run a tree to SUCCESS, FAILURE or its time limit; return the outcome as a dict."""
+    """Run a tree to SUCCESS, FAILURE or its time limit; return the outcome as a dict.
+
+    ``snapshot``: a PNG to write with overview pictures of the start, the grasp and the end."""
     from .recording import Recorder
     from .world import World, build_scene
 
@@ -113,11 +116,21 @@ def run_mission(
         handlers.append(recorder)
     if progress:
         handlers.append(Progress(world))
+    snapshots = None
+    if snapshot is not None:
+        snapshot = Path(snapshot)
+        if snapshot.suffix.lower() != ".png" or not snapshot.parent.is_dir():
+            raise DoraError(f"--snapshot must name a .png file in an existing folder, got {snapshot}")
+        snapshots = Snapshots(world)
+        handlers.append(snapshots)
+    world.renderer()  # open the camera (GL context) before the clock starts, as a robot's driver would
     wall0 = time.perf_counter()
     try:
         status = tick_until_done(tree, world.robot, limit, post_tick=handlers, tick_dt=TICK_DT)
         wall = time.perf_counter() - wall0
         outcome = _outcome(tree, world, status, wall, record)
+        if snapshots is not None:
+            snapshots.write(snapshot, outcome)
         if recorder is not None:
             recorder.event(f"mission {outcome['status']}: {outcome['reason']}")
             recorder.close()
@@ -194,6 +207,35 @@ def _reason(root, status) -> str:
     return f"{failed[0].name.rsplit('.', 1)[-1]} failed" if failed else "tree failed"
 
 
+class Snapshots:
+    """Overview pictures at the first tick, when the grasp closes and at the end."""
+
+    def __init__(self, world):
+        self.world = world
+        self.images: list[tuple[str, np.ndarray]] = []
+
+    def __call__(self, tree) -> None:
+        from .world.render import overview_image
+
+        grasped = any(n.name.endswith("Unlatch") and n.status == py_trees.common.Status.RUNNING for n in tree.root.iterate())
+        if tree.count == 1 or (grasped and len(self.images) == 1):
+            label = "start" if tree.count == 1 else "grasp"
+            self.images.append((f"{label}, t = {self.world.time:.1f} s", overview_image(self.world)))
+
+    def write(self, path: Path, outcome: dict) -> None:
+        import cv2
+
+        from .world.render import overview_image
+
+        self.images.append((f"end ({outcome['status']}), door {outcome['door_angle_deg']:.0f} deg", overview_image(self.world)))
+        panels = []
+        for label, image in self.images:
+            image = image.copy()
+            cv2.putText(image, label, (12, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (255, 255, 255), 2)
+            panels.append(image)
+        cv2.imwrite(str(path), cv2.cvtColor(np.hstack(panels), cv2.COLOR_RGB2BGR))
+
+
 class Progress:
     """One status line on a terminal: phase, simulated time, door angle."""
 
@@ -233,6 +275,7 @@ def run_cli(args, door) -> int:
         record=record,
         time_limit=args.time_limit,
         progress=sys.stderr.isatty() and not args.json,
+        snapshot=args.snapshot,
     )
     if sys.stderr.isatty() and not args.json:
         sys.stderr.write("\n")

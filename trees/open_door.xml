@@ -36,7 +36,7 @@
        unlatch, open with the adaptive law. AdaptiveOpen stops safely on the force limit. -->
   <BehaviorTree ID="GraspAndOpen">
     <Sequence name="GraspAndOpenSteps">
-      <DetectHandle name="DetectHandle" frames="5" door="{door}" handle="{handle}" hinge="{hinge}" target="{target}"/>
+      <DetectHandle name="DetectHandle" frames="3" door="{door}" handle="{handle}" hinge="{hinge}" target="{target}"/>
       <NavigateToHandle name="ApproachHandle" target="{target}"/>
       <Retry name="RetryGrasp" num_failures="2">
         <Grasp name="Grasp" target="{target}"/>

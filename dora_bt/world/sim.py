@@ -106,6 +106,7 @@ class World:
         self._base_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in BASE_JOINTS])
         self._base_dof = np.array([m.jnt_dofadr[m.joint(n).id] for n in BASE_JOINTS])
         self._base_act = np.array([m.actuator(n).id for n in BASE_JOINTS])
+        assert np.array_equal(self._base_act, self._base_act[0] + np.arange(3)), "base actuators must be contiguous"
         self._finger_qpos = m.jnt_qposadr[m.joint(FINGER_JOINTS[0]).id]
         self._gripper_act = m.actuator("gripper").id
         self._hand_site = m.site(HAND_SITE).id
@@ -159,6 +160,7 @@ class World:
         self._whole_body = False
         self._controller: HandController | None = None
         self._joint_goal: np.ndarray | None = None
+        self._ik_idle = False
         self._since_control = 0
         for door in self.scene.doors:
             eq = self.model.equality(door.latch_equality).id
@@ -176,15 +178,21 @@ class World:
     # -- stepping ----------------------------------------------------------------
     def step(self, dt: float) -> None:
         """Advance the simulation by ``dt`` s (rounded to whole physics steps)."""
-        n = max(1, round(dt / self.model.opt.timestep))
-        for _ in range(n):
+        m, d = self.model, self.data
+        h = m.opt.timestep
+        base = self.base
+        yaw_adr = int(self._base_qpos[2])
+        a0 = int(self._base_act[0])  # the base's three actuators are contiguous (x, y, yaw)
+        for _ in range(max(1, round(dt / h))):
             if self._since_control == 0:
                 self._control()
+                self._update_latches()
             self._since_control = (self._since_control + 1) % self._steps_per_control
-            vx, vy, wz = self.base.update(self.data.qpos[self._base_qpos[2]], self.model.opt.timestep)
-            self.data.ctrl[self._base_act] = (vx, vy, wz)
-            self._update_latches()
-            mujoco.mj_step(self.model, self.data)
+            # The velocity set-point follows the heading every physics step (no sideways
+            # drift while turning); a base at rest with nothing commanded needs no update.
+            if base.v or base.omega or base.v_cmd or base.omega_cmd:
+                d.ctrl[a0 : a0 + 3] = base.update(d.qpos[yaw_adr], h)
+            mujoco.mj_step(m, d)
 
     def _q_for_ik(self) -> np.ndarray:
         q = self.data.qpos.copy()
@@ -202,8 +210,17 @@ class World:
                     self.time, self.robot.hand_pose(), self.robot.wrench(), dt
                 )
                 self._hand_goal = np.asarray(goal, dtype=float)
-            self._hand_setpoint = _approach(self._hand_setpoint, self._hand_goal, MAX_HAND_SPEED * dt, MAX_HAND_TURN * dt)
-            v = self.ik.solve(self._q_for_ik(), self._hand_setpoint, dt, self._whole_body)
+            setpoint = _approach(self._hand_setpoint, self._hand_goal, MAX_HAND_SPEED * dt, MAX_HAND_TURN * dt)
+            # Arm-only IK depends on q_cmd and the set-point alone: once it has converged on
+            # a set-point that stays put, the next solve would return the same zero velocity.
+            settled = (
+                not self._whole_body and self._ik_idle and np.array_equal(setpoint, self._hand_setpoint)
+            )
+            self._hand_setpoint = setpoint
+            if settled:
+                return
+            v = self.ik.solve(self._q_for_ik(), setpoint, dt, self._whole_body)
+            self._ik_idle = float(np.max(np.abs(v[self.ik.arm_dofs]))) < 1e-4  # rad/s: a 1 microradian step
             self.q_cmd = self.q_cmd + v[self.ik.arm_dofs] * dt
             if self._whole_body:
                 yaw = self.data.qpos[self._base_qpos[2]]
@@ -227,6 +244,7 @@ class World:
         if self._mode != "hand" or self._hand_setpoint is None:
             self._hand_setpoint = self.robot.hand_pose_commanded()
         self._mode, self._hand_goal, self._whole_body, self._controller = "hand", T, whole_body, None
+        self._ik_idle = False
         if not whole_body:
             self.base.halt()
 
@@ -636,7 +654,12 @@ def geom_visuals(model: mujoco.MjModel) -> list[GeomVisual]:
     return out
 
 
-def body_poses(world: World) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """World pose (position, quaternion wxyz) of every non-world body."""
-    m, d = world.model, world.data
-    return {m.body(b).name: (d.xpos[b].copy(), d.xquat[b].copy()) for b in range(1, m.nbody)}
+def body_names(model: mujoco.MjModel) -> list[str]:
+    """Names of the non-world bodies, in the row order of :func:`body_poses`."""
+    return [model.body(b).name for b in range(1, model.nbody)]
+
+
+def body_poses(world: World) -> np.ndarray:
+    """(nbody - 1, 7): world position and quaternion (wxyz) of every non-world body."""
+    d = world.data
+    return np.hstack([d.xpos[1:], d.xquat[1:]])

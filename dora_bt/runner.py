@@ -124,11 +124,14 @@ def run_mission(
         snapshots = Snapshots(world)
         handlers.append(snapshots)
     world.renderer()  # open the camera (GL context) before the clock starts, as a robot's driver would
+    peak_angle = PeakDoorAngle(world)
+    handlers.insert(0, peak_angle)
     wall0 = time.perf_counter()
     try:
         status = tick_until_done(tree, world.robot, limit, post_tick=handlers, tick_dt=TICK_DT)
         wall = time.perf_counter() - wall0
         outcome = _outcome(tree, world, status, wall, record)
+        outcome["max_door_angle_deg"] = float(np.rad2deg(peak_angle.value))
         if snapshots is not None:
             snapshots.write(snapshot, outcome)
         if recorder is not None:
@@ -205,6 +208,18 @@ def _reason(root, status) -> str:
             if n.feedback_message:
                 return f"{n.name.rsplit('.', 1)[-1]}: {n.feedback_message}"
     return f"{failed[0].name.rsplit('.', 1)[-1]} failed" if failed else "tree failed"
+
+
+class PeakDoorAngle:
+    """The largest true door angle (rad) seen after any tick: a door with a closer swings
+    back once the robot lets go, so the final angle alone undersells an opening."""
+
+    def __init__(self, world):
+        self.world = world
+        self.value = 0.0
+
+    def __call__(self, tree) -> None:
+        self.value = max(self.value, self.world.truth.door().angle)
 
 
 class Snapshots:

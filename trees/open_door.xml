@@ -6,15 +6,16 @@
   <BehaviorTree ID="OpenDoor">
     <SimTimeout name="MissionTimeLimit" seconds="240">
       <Sequence name="Mission">
-        <!-- Search: look; if no door is seen, turn left and right, ever wider, and look again. -->
-        <Retry name="SearchForDoor" num_failures="12">
-          <Fallback name="LookOrTurn">
-            <DetectDoor name="DetectDoor" frames="3" door="{door_seen}"/>
-            <Inverter name="TurnThenLookAgain">
-              <TurnInPlace name="SearchTurn" angle="0.6" sweep="true"/>
-            </Inverter>
-          </Fallback>
-        </Retry>
+        <!-- Search: look; if no door is seen, turn left and right, ever wider, and look
+             again; after a full circle, back up a metre (too close to a wall to see a
+             door whole) and search once more. -->
+        <Fallback name="FindDoor">
+          <SubTree ID="SearchByTurning" name="SearchHere" door="{door_seen}"/>
+          <Sequence name="StepBackAndSearch">
+            <BackUp name="StepBack" distance="1.0"/>
+            <SubTree ID="SearchByTurning" name="SearchAgain" door="{door_seen}"/>
+          </Sequence>
+        </Fallback>
         <!-- A door at the image edge or seen obliquely is measured again from in front of it. -->
         <RemeasureIfAtEdge name="RemeasureIfAtEdge" door="{door_seen}" refined="{door}"/>
         <Navigate name="NavigateToDoor" target="{door}" distance="2.5"/>
@@ -30,6 +31,19 @@
         <Release name="ReleaseHandle" backoff="0.15"/>
       </Sequence>
     </SimTimeout>
+  </BehaviorTree>
+
+  <!-- Turn in 23 degree steps, left and right ever wider (a door seen at most 12 degrees
+       off a view's centre fits in the 55 degree field of view), up to a full circle. -->
+  <BehaviorTree ID="SearchByTurning">
+    <Retry name="SearchSweep" num_failures="16">
+      <Fallback name="LookOrTurn">
+        <DetectDoor name="DetectDoor" frames="3" door="{door}"/>
+        <Inverter name="TurnThenLookAgain">
+          <TurnInPlace name="SearchTurn" angle="0.4" sweep="true"/>
+        </Inverter>
+      </Fallback>
+    </Retry>
   </BehaviorTree>
 
   <!-- Re-detect from close up, stand off in front of the handle, grasp (retry a miss),

@@ -5,6 +5,7 @@ from .manipulation import FaultIs as FaultIs
 from .manipulation import Grasp as Grasp
 from .manipulation import Release as Release
 from .manipulation import Unlatch as Unlatch
+from .navigation import BackUp as BackUp
 from .navigation import Navigate as Navigate
 from .navigation import NavigateToHandle as NavigateToHandle
 from .navigation import TurnInPlace as TurnInPlace
@@ -18,6 +19,7 @@ NODES = (
     "Navigate",
     "NavigateToHandle",
     "TurnInPlace",
+    "BackUp",
     "DetectHandle",
     "Grasp",
     "Unlatch",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.ports import PortInformation
 
-from ..navigation import PathFollower, PlanningError, plan_path, wrap
+from ..navigation import PathFollower, PlanningError, clearance_map, plan_path, wrap
 from ..skills.door_opening import standoff_base_pose
 from .base import RobotBehaviour, Status
 
@@ -144,3 +144,48 @@ class NavigateToHandle(Navigate):
 
     def goal_for(self, target, robot_xy):
         return standoff_base_pose(target)
+
+
+class BackUp(RobotBehaviour):
+    """Drive straight back ``distance`` m (to see more of the room); FAILURE when the
+    static map shows an obstacle within the base's radius on the way."""
+
+    INPUT_PORTS: dict = {}
+    OUTPUT_PORTS: dict = {}
+
+    def __init__(self, name: str, distance: float = 1.0, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.distance = float(distance)
+        self._start = None
+        self._blocked = False
+
+    def initialise(self) -> None:
+        odom = self.robot.odometry()
+        self._start = odom.xy
+        back = -np.array([np.cos(odom.yaw), np.sin(odom.yaw)])
+        clear = clearance_map(self.robot.static_map())
+        grid = self.robot.static_map()
+        self._blocked = False
+        for s in np.linspace(0.0, self.distance, 20):
+            i, j = grid.cell_of(odom.xy + s * back)
+            if not (0 <= i < clear.shape[0] and 0 <= j < clear.shape[1]) or clear[i, j] < self.robot.dims.base_width / 2 + 0.05:
+                self._blocked = True
+                break
+        self.event("no room to back up" if self._blocked else f"backing up {self.distance:.1f} m")
+
+    def update(self) -> Status:
+        if self._blocked:
+            self.feedback_message = "no room to back up"
+            return Status.FAILURE
+        odom = self.robot.odometry()
+        gone = float(np.linalg.norm(odom.xy - self._start))
+        if gone >= self.distance - 0.01:
+            self.robot.command_base(0.0, 0.0)
+            return Status.SUCCESS
+        self.robot.command_base(-min(0.4, 1.2 * (self.distance - gone) + 0.05), 0.0)
+        self.feedback_message = f"backing up, {self.distance - gone:.2f} m to go"
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if self.robot is not None:
+            self.robot.command_base(0.0, 0.0)

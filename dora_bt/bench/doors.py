@@ -4,7 +4,7 @@ Seed ``k`` draws the room, the door (spec and look) and the start: 2-4 m from th
 plane, up to 1.5 m to the side, heading up to +-30 degrees off facing the door (so the
 door may first sit at the image edge). Each run is the default tree with recording off
 (recording costs are measured by ``dora-bt run``). Prints one row per seed, the success
-count, and the wall/sim time ratio; ``--json`` prints one JSON object.
+count (SUCCESS with the door reaching 90 degrees), and the sim/wall time ratio; ``--json`` prints one JSON object.
 """
 
 from __future__ import annotations
@@ -62,7 +62,11 @@ def run(args) -> int:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
-    successes = sum(r["status"] == "SUCCESS" for r in rows)
+    # Success as the thesis scores it: the tree succeeded and the door reached 90 degrees
+    # (a door with a closer swings back after the release, so the peak angle counts).
+    for r in rows:
+        r["opened"] = r["status"] == "SUCCESS" and (r.get("max_door_angle_deg") or 0.0) >= 90.0
+    successes = sum(r["opened"] for r in rows)
     sim = sum(r.get("sim_time_s") or 0 for r in rows)
     wall = sum(r.get("wall_time_s") or 0 for r in rows)
     summary = {
@@ -75,15 +79,16 @@ def run(args) -> int:
         print(json.dumps(summary))
         return 0
     print(f"{'seed':>4} {'d m':>5} {'lat m':>6} {'head deg':>8} {'width m':>7} {'hinge':>5} {'opens':>5} "
-          f"{'status':>8} {'angle deg':>9} {'sim s':>6} {'wall s':>6} {'peak N':>6}  reason")
+          f"{'status':>8} {'max deg':>7} {'end deg':>7} {'sim s':>6} {'wall s':>6} {'peak N':>6}  reason")
     for r in rows:
         peak = r.get("peak_force_n")
         print(
             f"{r['seed']:4d} {r['start_distance_m']:5.2f} {r['start_lateral_m']:6.2f} {r['start_heading_deg']:8.1f} "
             f"{r['door_width_m']:7.2f} {r['hinge']:>5} {r['opens']:>5} {r['status']:>8} "
-            f"{r.get('door_angle_deg', float('nan')):9.1f} {r.get('sim_time_s', float('nan')):6.1f} "
+            f"{r.get('max_door_angle_deg', float('nan')):7.1f} {r.get('door_angle_deg', float('nan')):7.1f} "
+            f"{r.get('sim_time_s', float('nan')):6.1f} "
             f"{r.get('wall_time_s', float('nan')):6.1f} {peak if peak is not None else float('nan'):6.1f}  {r['reason']}"
         )
-    print(f"success: {successes}/{len(rows)}; real-time factor (sum sim s / sum wall s): {summary['realtime_factor']}")
+    print(f"opened (SUCCESS and >= 90 deg reached): {successes}/{len(rows)}; real-time factor (sum sim s / sum wall s): {summary['realtime_factor']}")
     print(f"wrote {out_dir / 'doors.csv'}")
     return 0

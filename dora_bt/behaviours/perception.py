@@ -189,6 +189,15 @@ class DetectHandle(_FrameCollector):
             return Status.FAILURE
         handle = fused_handle.estimate
         n_view = door.normal_to_viewer
+        offset = handle.grasp_point - door.center
+        along = np.cross([0.0, 0.0, 1.0], n_view)
+        if not (-0.05 < offset @ n_view < 0.2 and abs(offset @ along) < door.width / 2):
+            # Not on this door's face (through an open doorway, say): do not grasp at it.
+            self.feedback_message = (
+                f"handle found {offset @ n_view:.2f} m off the door plane and {offset @ along:.2f} m along it: not on the door"
+            )
+            self.event(self.feedback_message)
+            return Status.FAILURE
         n_open = n_view if door.opens == "pull" else -n_view
         target = DoorTarget(
             p_handle_world=handle.grasp_point,

@@ -18,4 +18,5 @@ from .door_opening import door_opening_skills as door_opening_skills
 from .door_opening import open_door_sequence as open_door_sequence
 from .door_opening import run_sequence as run_sequence
 from .door_opening import run_skill as run_skill
+from .door_opening import resolve_grasp_yaw as resolve_grasp_yaw
 from .door_opening import standoff_base_pose as standoff_base_pose

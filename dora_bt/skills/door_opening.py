@@ -168,6 +168,15 @@ class DoorTarget:
         return T
 
 
+def resolve_grasp_yaw(target: DoorTarget, yaw: float | None = None) -> float:
+    """``yaw`` (rad), or when ``None`` the default for the door's opening direction
+    (:data:`DEFAULT_GRASP_YAW`). The grasp skills resolve their yaw here, so that a
+    caller that names none (the tree's behaviours) grasps as :func:`door_opening_skills`
+    does: a push door grasped square-on (yaw 0) jams the wrist against the latch-side
+    jamb at 15-20 deg, and the law's hinge estimate then runs away."""
+    return DEFAULT_GRASP_YAW[target.opens] if yaw is None else float(yaw)
+
+
 def standoff_base_pose(target: DoorTarget, distance: float | None = None, lateral: float | None = None,
                        turn: float | None = None) -> tuple[float, float, float]:
     """Where to park the base (x, y, yaw) before opening ``target`` (for navigation;
@@ -295,9 +304,9 @@ class ApproachPreGrasp(MoveHand):
 
     name = "approach_pregrasp"
 
-    def __init__(self, target: DoorTarget, distance: float = 0.15, yaw: float = 0.0, **kwargs):
+    def __init__(self, target: DoorTarget, distance: float = 0.15, yaw: float | None = None, **kwargs):
         kwargs.setdefault("tol_m", 0.01)
-        super().__init__(target.pregrasp_pose(distance, yaw), **kwargs)
+        super().__init__(target.pregrasp_pose(distance, resolve_grasp_yaw(target, yaw)), **kwargs)
 
     def _start(self, robot: Robot) -> None:
         robot.command_gripper(GRIPPER_OPEN)
@@ -309,9 +318,9 @@ class MoveIn(MoveHand):
 
     name = "move_in"
 
-    def __init__(self, target: DoorTarget, yaw: float = 0.0, **kwargs):
+    def __init__(self, target: DoorTarget, yaw: float | None = None, **kwargs):
         kwargs.setdefault("tol_m", 0.006)
-        super().__init__(target.grasp_pose(yaw), **kwargs)
+        super().__init__(target.grasp_pose(resolve_grasp_yaw(target, yaw)), **kwargs)
 
 
 class Grasp(Skill):
@@ -374,10 +383,10 @@ class Unlatch(Skill):
     name = "unlatch"
 
     def __init__(self, target: DoorTarget, angle: float = 0.5, rate: float = 0.6, tol_m: float = 0.008,
-                 yaw: float = 0.0, timeout: float = 5.0):
+                 yaw: float | None = None, timeout: float = 5.0):
         super().__init__()
         self.target, self.angle, self.rate, self.tol_m, self.timeout = target, angle, rate, tol_m, timeout
-        self.yaw = yaw
+        self.yaw = resolve_grasp_yaw(target, yaw)
         self.T_grasp: np.ndarray | None = None
         self.T_pressed: np.ndarray | None = None
         self.lever_angle_cmd = 0.0
@@ -697,13 +706,12 @@ def door_opening_skills(target: DoorTarget, *, config: AdaptiveConfig = Adaptive
                         **open_kwargs) -> list[Skill]:
     """The steps of one door opening, in order. ``AdaptiveOpen`` is wired to the
     ``Grasp`` and ``Unlatch`` before it by :func:`run_sequence` (grasp width, start pose)."""
-    if grasp_yaw is None:
-        grasp_yaw = DEFAULT_GRASP_YAW[target.opens]
+    yaw = resolve_grasp_yaw(target, grasp_yaw)
     return [
-        ApproachPreGrasp(target, pregrasp_distance, grasp_yaw),
-        MoveIn(target, grasp_yaw),
+        ApproachPreGrasp(target, pregrasp_distance, yaw),
+        MoveIn(target, yaw),
         Grasp(),
-        Unlatch(target, angle=unlatch_angle, yaw=grasp_yaw),
+        Unlatch(target, angle=unlatch_angle, yaw=yaw),
         AdaptiveOpen(target, config=config, force_limit=force_limit, target_angle=target_angle, **open_kwargs),
         Release(),
     ]

@@ -68,7 +68,11 @@ class ArmIK:
         self.model = model
         self.configuration = mink.Configuration(model)
         self.hand_task = mink.FrameTask(HAND_SITE, "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-2)
-        self.posture_task = mink.PostureTask(model, cost=1e-2)
+        # Posture regularises the arm only: a posture cost on the base would pull it back
+        # to where the episode started, and the passive dofs are frozen anyway.
+        posture_cost = np.zeros(model.nv)
+        posture_cost[_dofs(model, ARM_JOINTS)] = 1e-2
+        self.posture_task = mink.PostureTask(model, cost=posture_cost)
         limits = ur10_limits()
         velocities = dict(zip(ARM_JOINTS, limits.velocity))
         velocities.update({BASE_JOINTS[0]: MAX_BASE_SPEED, BASE_JOINTS[1]: MAX_BASE_SPEED, BASE_JOINTS[2]: MAX_BASE_YAW_RATE})

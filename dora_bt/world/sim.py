@@ -243,8 +243,9 @@ class World:
             raise DoraError("hand target must be a finite 4x4 pose")
         if self._mode != "hand" or self._hand_setpoint is None:
             self._hand_setpoint = self.robot.hand_pose_commanded()
+        if self._hand_goal is None or not np.array_equal(T, self._hand_goal) or whole_body != self._whole_body:
+            self._ik_idle = False  # a new goal: solve again (the same goal re-sent changes nothing)
         self._mode, self._hand_goal, self._whole_body, self._controller = "hand", T, whole_body, None
-        self._ik_idle = False
         if not whole_body:
             self.base.halt()
 
@@ -458,7 +459,7 @@ def _noisy_depth(depth: np.ndarray, n: SensorNoise, rng: np.random.Generator) ->
     jump[:, 1:] |= (np.abs(np.diff(z, axis=1)) > limit[:, 1:]).astype(np.uint8)
     jump[1:, :] |= (np.abs(np.diff(z, axis=0)) > limit[1:, :]).astype(np.uint8)
     jump = cv2.dilate(jump, np.ones((3, 3), np.uint8)).astype(bool)
-    noisy = z + rng.standard_normal(z.shape).astype(np.float32) * (n.depth_k * z * z)
+    noisy = z + rng.standard_normal(z.shape, dtype=np.float32) * (n.depth_k * z * z)
     bad = jump | (z < n.depth_range[0]) | (z > n.depth_range[1])
     noisy[bad] = 0.0
     return noisy

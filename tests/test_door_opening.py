@@ -15,9 +15,12 @@ import pytest
 from dora_bt.control import AdaptiveConfig
 from dora_bt.skills import (
     AdaptiveOpen,
+    ApproachPreGrasp,
     DoorTarget,
     Grasp,
     MoveHand,
+    MoveIn,
+    Unlatch,
     door_opening_skills,
     SkillResult,
     open_door_sequence,
@@ -27,8 +30,8 @@ from dora_bt.skills import (
 from dora_bt.world import DoorSpec, World, build_scene
 
 
-def _world(opens: str, **spec) -> World:
-    return World(build_scene("workshop", door=DoorSpec(opens=opens, hinge="left", width=0.9, **spec)), seed=0)
+def _world(opens: str, hinge: str = "left", **spec) -> World:
+    return World(build_scene("workshop", door=DoorSpec(opens=opens, hinge=hinge, width=0.9, **spec)), seed=0)
 
 
 def _target(world: World, hinge_offset_frac: float = 0.0) -> tuple[DoorTarget, DoorTarget]:
@@ -93,6 +96,26 @@ def test_push_door_opens_and_the_base_follows_into_the_doorway():
     assert math.degrees(world.truth.door().angle) >= 90.0
     # the base drove towards the wall (y 4.0 - 4.12) from 3.17 m
     assert world.truth.base_pose()[1] > 3.5
+
+
+def test_right_hinged_push_door_with_a_closer_opens_from_standalone_skills():
+    # The tree's behaviours name no grasp yaw: the skills must pick the push door's
+    # (a square-on grasp jams the wrist on the latch-side jamb at 15-20 deg and the
+    # hinge estimate runs away). Heavy leaf and a closer, as random rooms draw them.
+    world = _world("push", hinge="right", mass=30.0, closer=3.0)
+    est, true = _target(world, 0.1)
+    world.reset(base_pose=standoff_base_pose(true))
+    opener = AdaptiveOpen(est)
+    # built as trees/open_door.xml's behaviours build them
+    for skill in (ApproachPreGrasp(est, distance=0.15), MoveIn(est), Grasp(), Unlatch(est, angle=0.5), opener):
+        result = run_skill(world.robot, skill)
+        assert result.status == "success", (skill.name, result)
+    assert math.degrees(world.truth.door().angle) >= 88.0
+    assert max(opener.trace.force_norm) < 60.0
+    assert opener.trace.t[-1] - opener.t_pull_start < 20.0
+    err0 = np.linalg.norm((est.p_hinge_world - true.p_hinge_world)[:2])
+    err = np.linalg.norm((opener.last_output.p_hinge_est - true.p_hinge_world)[:2])
+    assert err <= err0 / 2
 
 
 def test_latch_that_does_not_release_trips_the_force_limit_and_the_arm_lets_go():

@@ -89,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="bench-out", help="folder for CSV/PNG outputs")
     b.add_argument("--quick", action="store_true", help="a smaller grid (for a first look)")
     b.add_argument("--seeds", type=int, default=20, help="doors: number of random seeds")
+    b.add_argument("--first-seed", type=int, default=0, help="doors: the first seed")
     b.set_defaults(func=cmd_bench)
 
     n = sub.add_parser("nodes", help="print the Groot2 TreeNodesModel of dora-bt's behaviours")

@@ -10,10 +10,10 @@
              again; after a full circle, back up a metre (too close to a wall to see a
              door whole) and search once more. -->
         <Fallback name="FindDoor">
-          <SubTree ID="SearchByTurning" name="SearchHere" door="{door_seen}"/>
+          <SubTree ID="SearchByTurning" name="SearchHere" door="{door_seen}" origin="{search_heading}"/>
           <Sequence name="StepBackAndSearch">
-            <BackUp name="StepBack" distance="1.0"/>
-            <SubTree ID="SearchByTurning" name="SearchAgain" door="{door_seen}"/>
+            <BackUp name="StepBack" distance="1.0" heading="{search_heading}"/>
+            <SubTree ID="SearchByTurning" name="SearchAgain" door="{door_seen}" origin="{search_heading_2}"/>
           </Sequence>
         </Fallback>
         <!-- A door at the image edge or seen obliquely is measured again from in front of it. -->
@@ -40,7 +40,7 @@
       <Fallback name="LookOrTurn">
         <DetectDoor name="DetectDoor" frames="3" door="{door}"/>
         <Inverter name="TurnThenLookAgain">
-          <TurnInPlace name="SearchTurn" angle="0.4" sweep="true"/>
+          <TurnInPlace name="SearchTurn" angle="0.4" sweep="true" origin="{origin}"/>
         </Inverter>
       </Fallback>
     </Retry>

@@ -33,7 +33,9 @@ class TurnInPlace(RobotBehaviour):
     """
 
     INPUT_PORTS: dict = {}
-    OUTPUT_PORTS: dict = {}
+    OUTPUT_PORTS = {
+        "origin": PortInformation(data_type=float, required=False, description="heading (rad) the sweep is centred on")
+    }
 
     def __init__(self, name: str, angle: float = 0.6, sweep: bool = False, **kwargs):
         super().__init__(name=name, **kwargs)
@@ -50,6 +52,7 @@ class TurnInPlace(RobotBehaviour):
         else:
             if self._runs == 0:
                 self._yaw0 = yaw
+                self._set_output("origin", float(yaw))
             k = self._runs // 2 + 1
             self._goal = wrap(self._yaw0 + (k if self._runs % 2 == 0 else -k) * self.angle)
             self._runs += 1
@@ -147,10 +150,13 @@ class NavigateToHandle(Navigate):
 
 
 class BackUp(RobotBehaviour):
-    """Drive straight back ``distance`` m (to see more of the room); FAILURE when the
-    static map shows an obstacle within the base's radius on the way."""
+    """Turn to ``heading`` (if given), then drive straight back ``distance`` m, to see
+    more of the room; FAILURE when the static map shows an obstacle within the base's
+    half width on the way."""
 
-    INPUT_PORTS: dict = {}
+    INPUT_PORTS = {
+        "heading": PortInformation(data_type=float, required=False, description="heading (rad) to back away from")
+    }
     OUTPUT_PORTS: dict = {}
 
     def __init__(self, name: str, distance: float = 1.0, **kwargs):
@@ -158,11 +164,14 @@ class BackUp(RobotBehaviour):
         self.distance = float(distance)
         self._start = None
         self._blocked = False
+        self._heading = None
 
     def initialise(self) -> None:
         odom = self.robot.odometry()
         self._start = odom.xy
-        back = -np.array([np.cos(odom.yaw), np.sin(odom.yaw)])
+        self._heading = self.input_or_none("heading")
+        yaw = odom.yaw if self._heading is None else self._heading
+        back = -np.array([np.cos(yaw), np.sin(yaw)])
         clear = clearance_map(self.robot.static_map())
         grid = self.robot.static_map()
         self._blocked = False
@@ -178,6 +187,13 @@ class BackUp(RobotBehaviour):
             self.feedback_message = "no room to back up"
             return Status.FAILURE
         odom = self.robot.odometry()
+        if self._heading is not None:
+            err = wrap(self._heading - odom.yaw)
+            if abs(err) > np.deg2rad(2.0) or abs(odom.omega) > 0.05:
+                self.robot.command_base(0.0, float(np.clip(1.5 * err, -1.0, 1.0)))
+                self.feedback_message = f"turning back to {np.rad2deg(self._heading):.0f} deg"
+                return Status.RUNNING
+            self._heading, self._start = None, odom.xy
         gone = float(np.linalg.norm(odom.xy - self._start))
         if gone >= self.distance - 0.01:
             self.robot.command_base(0.0, 0.0)

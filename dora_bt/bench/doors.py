@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import DoraError
 from ..runner import Start, run_mission
 
 
@@ -52,7 +53,9 @@ def _one(seed: int) -> dict:
 
 
 def run(args) -> int:
-    seeds = list(range(args.seeds))
+    if args.seeds < 1:
+        raise DoraError(f"--seeds must be at least 1, got {args.seeds}")
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     with mp.get_context("spawn").Pool(processes=min(2, len(seeds))) as pool:
         rows = pool.map(_one, seeds)
     out_dir = Path(args.out)

@@ -12,7 +12,6 @@ Every room has a corridor behind its door wall, so that push doors open into fre
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np

@@ -16,10 +16,10 @@ Time: physics at 500 Hz (``timestep`` 2 ms); the arm's IK and any hand controlle
 from __future__ import annotations
 
 from dataclasses import dataclass
-import numpy as np
 
 import cv2
 import mujoco
+import numpy as np
 
 from ..errors import DoraError
 from ..interface import (
@@ -47,14 +47,14 @@ from .robot import (
     CAMERA_WIDTH,
     FINGER_JOINTS,
     FT_SITE,
-    GRIPPER_BODY,
     GRIPPER_STROKE,
     HAND_SITE,
 )
 from .scenes import Scene
 
-# Arm posture for looking ahead: the hand points along the base's heading at 1.15 m,
-# fingers closing vertically, the wrist camera level (solved once with the IK below).
+# Arm posture for looking ahead: the hand 0.75 m ahead of the base centre at 1.2 m,
+# pointing along the heading, fingers closing vertically, the wrist camera level
+# (found once with this module's IK from a standard UR "up" posture).
 HOME_Q = np.array([-0.6548, -2.0441, 1.5056, 0.5386, 0.9169, 3.1409])
 MAX_HAND_SPEED = 0.25  # m/s, Cartesian set-point rate limit
 MAX_HAND_TURN = 1.0  # rad/s
@@ -69,9 +69,9 @@ class SensorNoise:
 
     Depth: Gaussian error with ``sigma = depth_k * z**2`` (RealSense-like; 0.01 /m gives
     4 cm = 2% at 2 m), pixels next to depth edges dropped (a jump between neighbours
-    above ``edge_jump`` times the depth, at least 3 cm), nothing outside ``depth_range``. F/T: white noise of ``force_std`` N /
-    ``torque_std`` N m plus a bias drawn once per episode, up to ``force_bias`` N and
-    ``torque_bias`` N m per axis.
+    above ``edge_jump`` times the depth, at least 3 cm), nothing outside ``depth_range``.
+    F/T: white noise of ``force_std`` N / ``torque_std`` N m plus a bias drawn once per
+    episode, up to ``force_bias`` N and ``torque_bias`` N m per axis.
     """
 
     depth: bool = True
@@ -556,7 +556,7 @@ class GroundTruth:
 
     def door(self, index: int = 0) -> DoorTruth:
         w = self._w
-        m, d = w.model, w.data
+        _m, d = w.model, w.data
         door = w.scene.doors[index]
         ids = self._ids[index]
         spec = door.spec

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dora_bt.errors import InvalidSpec, UnknownName
+from dora_bt.errors import DoraError, InvalidSpec, UnknownName
 from dora_bt.navigation import PathFollower, plan_path
 from dora_bt.world import SCENES, DoorSpec, SensorNoise, World, build_scene
 
@@ -176,3 +176,35 @@ def test_hinge_side_and_opening_direction(hinge, opens):
     view_left = np.cross(np.array([0.0, 0, 1]), -t0.normal)
     side = np.dot(t0.hinge_point - free_edge, view_left)
     assert (side > 0) == (hinge == "left")
+
+
+def test_gripper_squeezes_with_the_commanded_force():
+    """Grasp the lever bar (the skills' approach from their stand-off): the pads' normal
+    forces are the commanded grip force."""
+    import mujoco
+
+    from dora_bt.skills.door_opening import ApproachPreGrasp, DoorTarget, MoveIn, run_skill, standoff_base_pose
+
+    w = World(build_scene("workshop"), noise=SensorNoise.off())
+    t = w.truth.door()
+    target = DoorTarget(t.handle_point, t.lever_direction, t.normal, t.hinge_point, t.opens)
+    w.reset(base_pose=standoff_base_pose(target))
+    for skill in (ApproachPreGrasp(target), MoveIn(target)):
+        assert run_skill(w.robot, skill).status == "success"
+    pads = {w.model.geom("finger_l_pad").id, w.model.geom("finger_r_pad").id}
+    for force in (20.0, 40.0):
+        w.robot.command_gripper(0.0, force=force)
+        w.step(1.0)
+        normal = {}
+        for k in range(w.data.ncon):
+            c = w.data.contact[k]
+            pad = c.geom1 if c.geom1 in pads else c.geom2 if c.geom2 in pads else None
+            if pad is not None:
+                f = np.zeros(6)
+                mujoco.mj_contactForce(w.model, w.data, k, f)
+                normal[pad] = normal.get(pad, 0.0) + f[0]
+        assert set(normal) == pads  # both pads on the bar
+        for value in normal.values():
+            assert value == pytest.approx(force, rel=0.1)
+    with pytest.raises(DoraError):
+        w.robot.command_gripper(0.0, force=100.0)

@@ -296,6 +296,7 @@ def add_door_assembly(
             conaffinity=0,
             friction=[1.0, 0.02, 0.002],
             condim=4,
+            solref=[-30000.0, -300.0],  # as the gripper pads: a stiff steel bar
         )
         lever.add_site(name=f"{prefix}grasp_{face}", pos=[hs * L / 2, y_bar, 0])
         grasp_sites.append(f"{prefix}grasp_{face}")

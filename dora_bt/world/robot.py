@@ -41,6 +41,10 @@ FT_RADIUS, FT_LENGTH = 0.0375, 0.0375  # m
 HOUSING_LENGTH = 0.13  # m, flange side of the sensor to the finger roots
 FINGER_LENGTH = 0.06  # m
 PAD_LENGTH = 0.035  # m
+# Pad contacts with explicit stiffness/damping (N/m, N s/m): MuJoCo's default time-constant
+# solref scales with the light fingers' effective mass, and 80 N of actuator then pushes a
+# pad ~15 mm into a bar. 30 kN/m keeps a 40 N grip within ~1.5 mm.
+PAD_SOLREF = (-30000.0, -300.0)
 CAMERA_OFFSET = (0.0, -0.075, HOUSING_LENGTH)  # m, camera origin in the gripper frame: above the housing, behind the fingertips
 
 # Camera (D435i colour at 640x480). Depth is rendered from the same camera: aligned.
@@ -194,7 +198,7 @@ def add_robot(mj: mujoco.MjSpec) -> None:
             axis=[0, sy, 0],
             range=[0.0, GRIPPER_STROKE / 2],
             limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-            armature=0.01,
+            armature=0.05,
         ).damping[0] = 5.0
         finger.add_geom(
             name=f"{name}_link",
@@ -215,18 +219,19 @@ def add_robot(mj: mujoco.MjSpec) -> None:
             mass=0.02,
             friction=[1.5, 0.02, 0.002],
             condim=4,
-            solref=[0.004, 1.0],
+            solref=list(PAD_SOLREF),
             **robot_geom,
         )
-    mj.add_equality(
+    coupling = mj.add_equality(
         name="finger_coupling",
         type=mujoco.mjtEq.mjEQ_JOINT,
         name1="finger_r",
         name2="finger_l",
         data=[0, 1, 0, 0, 0] + [0] * 7,
     )
+    coupling.solref = [0.002, 1.0]  # a linkage, not a spring: the fingers stay symmetric
     act = mj.add_actuator(name="gripper", target="finger_l", trntype=mujoco.mjtTrn.mjTRN_JOINT)
-    act.set_to_position(kp=4000.0, dampratio=1.0)
+    act.set_to_position(kp=40000.0, dampratio=1.0)  # stiff: on an object the force limit sets the grip
     act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
     act.ctrlrange = [0.0, GRIPPER_STROKE / 2]
     act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE

@@ -47,6 +47,7 @@ from .robot import (
     CAMERA_WIDTH,
     FINGER_JOINTS,
     FT_SITE,
+    GRIPPER_FORCE,
     GRIPPER_STROKE,
     HAND_SITE,
 )
@@ -430,8 +431,14 @@ class SimRobot:
         return bool(np.max(np.abs(self._w.data.qpos[self._w._arm_qpos] - HOME_Q)) < tol)
 
     def command_gripper(self, width: float, force: float | None = None) -> None:
-        """Open/close to ``width`` m (0 closes fully; the grip force is the RG2's 40 N)."""
+        """Open/close to ``width`` m (0 closes fully) with a grip force of ``force`` N
+        (3-40 N, the RG2's range; None keeps the last, initially 40 N)."""
         w = self._w
+        if force is not None:
+            if not 3.0 <= force <= GRIPPER_FORCE:
+                raise DoraError(f"grip force {force} N is outside the RG2's 3-{GRIPPER_FORCE:.0f} N")
+            # Through the finger coupling each pad squeezes with half the actuator's force.
+            w.model.actuator_forcerange[w._gripper_act] = (-2 * force, 2 * force)
         w.data.ctrl[w._gripper_act] = float(np.clip(width, 0.0, GRIPPER_STROKE)) / 2
 
     def stop(self) -> None:

@@ -433,8 +433,10 @@ class EstimatorConfig:
     ``height_prior``/``thickness_prior``: used where the top edge is out of view / for
     a push door's far face. ``floor_z``: world height of the floor (the leaf's bottom
     when it is out of view). ``casing_depth``: how far the trim stands off the wall (the
-    occluding corner of an edge seen from beyond it). ``recess_threshold``: a leaf this
-    far behind the wall face is taken to open away from the viewer.
+    occluding corner of an edge seen from beyond it) and ``casing_width`` its width (close
+    up, where the wall beside it is out of view, the casing's face stands in for the
+    wall's). ``recess_threshold``: a leaf this far behind the wall face is taken to open
+    away from the viewer.
     """
 
     depth_sigma_k: float = DEPTH_SIGMA_K
@@ -442,6 +444,7 @@ class EstimatorConfig:
     thickness_prior: float = 0.04
     floor_z: float = 0.0
     casing_depth: float = 0.015
+    casing_width: float = 0.07
     recess_threshold: float = 0.035
     min_step: float = 2.0  # Lab units per rectified pixel
     handle_zone: tuple[float, float] = (0.75, 1.3)
@@ -588,6 +591,18 @@ def estimate_door_from_detection(
         & (((q[:, 0] < sL - 0.12) & (q[:, 0] > sL - 0.6)) | ((q[:, 0] > sR + 0.12) & (q[:, 0] < sR + 0.6)))
     )
     opens_towards, opens_conf, recess = None, 0.0, 0.0
+    if ring.sum() < 8:
+        # Close up the wall beyond the casing may be out of view: the casing's face (it
+        # stands ``casing_depth`` off the wall) tells the same, on blocks wholly on it.
+        hb = 0.5 * BLOCK * D_cam / K.fx
+        if hb <= 0.012:
+            lo, hi = config.casing_width - 0.005 - hb, 0.01 + hb
+            ring = (
+                (q[:, 1] > fz + 0.3) & (q[:, 1] < fz + 1.8) & (np.abs(q[:, 2]) < 0.25) & (cloud.frac > 0.9)
+                & (((q[:, 0] > sL - lo) & (q[:, 0] < sL - hi)) | ((q[:, 0] > sR + hi) & (q[:, 0] < sR + lo)))
+            )
+            q = q.copy()
+            q[:, 2] -= config.casing_depth
     if ring.sum() >= 8:
         recess = float(np.median(q[ring, 2]))
         opens_towards = bool(recess < config.recess_threshold)

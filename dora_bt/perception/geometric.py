@@ -74,6 +74,7 @@ class GeometricDoorDetector:
         max_range: float = 6.5,
         edge_step: float = 6.0,
         min_score: float = 0.3,
+        min_height: float = 0.7,
         floor_z: float = 0.0,
         depth_sigma_k: float = DEPTH_SIGMA_K,
         seed: int = 0,
@@ -86,6 +87,7 @@ class GeometricDoorDetector:
         self.max_range = max_range
         self.edge_step = edge_step
         self.min_score = min_score
+        self.min_height = min_height
         self.floor_z = floor_z
         self.depth_sigma_k = depth_sigma_k
         self.seed = seed
@@ -160,7 +162,7 @@ class GeometricDoorDetector:
         for k in range(1, n):
             x, y, w, h, area = stats[k]
             wm, hm = w * res, h * res
-            if not (w_lo <= wm <= w_hi) or hm < 1.0 or area < 0.5 * w * h:
+            if not (w_lo <= wm <= w_hi) or hm < self.min_height or area < 0.5 * w * h:
                 continue
             cand = self._check_leaf(pf, lbl == k, valid, x, y, w, h, area, s0, z1)
             if cand is not None and cand.score >= self.min_score:
@@ -216,6 +218,11 @@ class GeometricDoorDetector:
         # casing as well as a leaf: only a handle tells them apart.
         if not (left and right) and not top and not handle:
             return None
+        # Close up, less than a metre of leaf in view, cut by the image at the top and
+        # the bottom: a band of wall between two colour steps looks the same. Only the
+        # handle tells them apart.
+        if not top and not bottom and h * res < 1.0 and not handle:
+            return None
         t_lo, t_hi = self.top_range
         if top:
             if not t_lo <= z_top - self.floor_z <= t_hi:
@@ -226,7 +233,9 @@ class GeometricDoorDetector:
             return None
         # Score: fill, straightness, how much of the outline is a real edge, visible height.
         outline = (left + right + top + handle) / 4.0
-        vis = min(1.0, (z_top - max(z_bot, self.floor_z)) / 1.6)
+        # Visible height: 1.6 m of leaf counts as all of it; close up, where the field of
+        # view holds less, a metre with the handle in it does.
+        vis = min(1.0, (z_top - max(z_bot, self.floor_z)) / (1.0 if handle and not (top or bottom) else 1.6))
         score = float(np.clip((fill - 0.8) / 0.15, 0, 1) * (0.4 + 0.6 * outline) * vis)
         return DoorCandidate(
             plane=pf,

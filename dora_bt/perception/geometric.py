@@ -207,8 +207,11 @@ class GeometricDoorDetector:
         span = max(3, int(round(0.08 / res)))
         mid_rows = (y + h // 4, y + h - h // 4)
         mid_cols = (x + w // 4, x + w - w // 4)
-        left = seen(*mid_rows, x - pad - span, x - pad)
-        right = seen(*mid_rows, x + w + pad, x + w + pad + span)
+        # Beside a wide leaf seen close up only a few cm of casing are in view: 3 cm just
+        # past the colour step tell a real side from the image's border.
+        pad_s, span_s = max(1, int(round(0.01 / res))), max(3, int(round(0.03 / res)))
+        left = seen(*mid_rows, x - pad_s - span_s, x - pad_s)
+        right = seen(*mid_rows, x + w + pad_s, x + w + pad_s + span_s)
         top = seen(y - pad - span, y - pad, *mid_cols)
         bottom = seen(y + h + pad, y + h + pad + span, *mid_cols)
         if not (left or right):

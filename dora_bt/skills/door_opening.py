@@ -522,7 +522,14 @@ class _OpenLaw:
         """Base servo (no sideways motion) that keeps the hand between ``reach`` m
         ahead of the base centre and within ``bearing_max`` rad of its heading: backs
         off and turns as a pulled door comes, drives into the doorway behind a pushed
-        one. The arm-only IK sees the moving base at the next tick."""
+        one. The arm-only IK sees the moving base at the next tick.
+
+        The bearing bound matters on pulled doors: the hand goes round the leaf's free
+        edge and ends up beside the base, not ahead of it. Backing off along the heading
+        alone (no bound) left the hand 0.5 m ahead and 0.75 m to the side on a 1.2 m
+        door, the elbow straight at 90 deg and the force limit tripped (67-83 N on
+        random rooms); turning the base once the bearing passes 40 deg keeps the arm
+        bent (peaks 13-47 N on the same rooms)."""
         sk = self.skill
         odo = self.robot.odometry()
         c, s = math.cos(odo.yaw), math.sin(odo.yaw)
@@ -586,7 +593,8 @@ class AdaptiveOpen(Skill):
     def __init__(self, target: DoorTarget, *, config: AdaptiveConfig = AdaptiveConfig(), force_limit: float = 80.0,
                  target_angle: float = math.pi / 2, grasp_width: float | None = None,
                  T_start: np.ndarray | None = None, backoff: float = 0.12, timeout: float = 40.0,
-                 base: str = "follow", reach: tuple[float, float] = (0.6, 0.95), bearing_max: float = math.pi,
+                 base: str = "follow", reach: tuple[float, float] = (0.6, 0.95),
+                 bearing_max: float = math.radians(40.0),
                  base_gain: float = 1.0, base_speed: float = 0.3, base_turn_rate: float = 0.2,
                  lost_width: float = 0.006, angle_margin: float = math.radians(5.0),
                  min_travel_frac: float = 0.6):

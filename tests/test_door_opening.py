@@ -134,7 +134,7 @@ def test_latch_that_does_not_release_trips_the_force_limit_and_the_arm_lets_go()
 
 
 def test_a_handle_pulled_out_of_the_fingers_is_reported_within_0p2_s():
-    # Same locked door with the default 80 N limit: the friction grasp gives first.
+    # Same locked door; since the pads are stiff (world.robot PAD_SOLREF) the grasp holds past 80 N.
     world = _world("pull", release_angle=0.7)
     est, true = _target(world)
     world.reset(base_pose=standoff_base_pose(true))
@@ -149,7 +149,8 @@ def test_a_handle_pulled_out_of_the_fingers_is_reported_within_0p2_s():
         if seen["reported"] is None and "lost_grasp" in result.message:
             seen["reported"] = robot.time
 
-    seq = open_door_sequence(robot, est, on_poll=watch)
+    # A limit above what the friction grasp holds, so that the grasp gives first.
+    seq = open_door_sequence(robot, est, on_poll=watch, force_limit=300.0)
     assert seq.skill("adaptive_open").fault_kind == "lost_grasp", seq.steps
     assert seen["collapsed"] is not None and seen["reported"] is not None
     assert seen["reported"] - seen["collapsed"] <= 0.2

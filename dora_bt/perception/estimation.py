@@ -118,7 +118,7 @@ class DoorEstimate:
     vertical edges, the viewer's left edge first. ``hinge_index``: 0 or 1, which of
     ``edges`` is the hinge edge (the one farther from the handle), None if no handle
     was found. ``hinge_side``: 'left'/'right' as :class:`DoorSpec` defines it (seen from
-    the side the door opens towards). ``hinge_point``: a point of the hinge axis at
+    the side the door opens towards; None too where that side is unknown). ``hinge_point``: a point of the hinge axis at
     handle height on the opening-side face of the leaf (for a push door that face is
     the far one: the camera's face plus ``thickness_prior`` along ``normal``).
     ``hinge_axis`` is the axis direction (up). ``handle``: the lever as seen from here
@@ -591,20 +591,23 @@ def estimate_door_from_detection(
         & (((q[:, 0] < sL - 0.12) & (q[:, 0] > sL - 0.6)) | ((q[:, 0] > sR + 0.12) & (q[:, 0] < sR + 0.6)))
     )
     opens_towards, opens_conf, recess = None, 0.0, 0.0
-    if ring.sum() < 8:
-        # Close up the wall beyond the casing may be out of view: the casing's face (it
-        # stands ``casing_depth`` off the wall) tells the same, on blocks wholly on it.
-        hb = 0.5 * BLOCK * D_cam / K.fx
-        if hb <= 0.012:
-            lo, hi = config.casing_width - 0.005 - hb, 0.01 + hb
-            ring = (
-                (q[:, 1] > fz + 0.3) & (q[:, 1] < fz + 1.8) & (np.abs(q[:, 2]) < 0.25) & (cloud.frac > 0.9)
-                & (((q[:, 0] > sL - lo) & (q[:, 0] < sL - hi)) | ((q[:, 0] > sR + hi) & (q[:, 0] < sR + lo)))
-            )
-            q = q.copy()
-            q[:, 2] -= config.casing_depth
     if ring.sum() >= 8:
         recess = float(np.median(q[ring, 2]))
+    elif 0.5 * BLOCK * D_cam / K.fx <= 0.012:
+        # Close up the wall beyond the casing may be out of view. What stands beside the
+        # leaf's edge then tells: the casing's face (``casing_depth`` off the wall) or,
+        # beside a recessed leaf seen from within its opening, the jamb's face running
+        # from the leaf out to the casing. The front of it (90th percentile) is the wall
+        # face plus ``casing_depth``, or as near it as is in view.
+        beside = (
+            (q[:, 1] > fz + 0.3) & (q[:, 1] < fz + 1.8) & (np.abs(q[:, 2]) < 0.25) & (cloud.frac > 0.9)
+            & (((q[:, 0] > sL - config.casing_width) & (q[:, 0] < sL - 0.002))
+               | ((q[:, 0] > sR + 0.002) & (q[:, 0] < sR + config.casing_width)))
+        )
+        if beside.sum() >= 8:
+            recess = float(np.percentile(q[beside, 2], 90)) - config.casing_depth
+            ring = beside
+    if ring.sum() >= 8:
         opens_towards = bool(recess < config.recess_threshold)
         opens_conf = float(np.clip(abs(recess - config.recess_threshold) / config.recess_threshold, 0.0, 1.0))
 
@@ -652,7 +655,8 @@ def estimate_door_from_detection(
         s_hinge = sL if hinge_index == 0 else sR
         d_face = 0.0 if opens_towards is not False else -config.thickness_prior
         hinge_point = pf.to_world(s_hinge, z_h, d_face)
-        hinge_side = "left" if np.dot(hinge_point - center, np.cross(n_open, Z_UP)) > 0 else "right"
+        if opens_towards is not None:  # the side is named from the opening side: unknown without it
+            hinge_side = "left" if np.dot(hinge_point - center, np.cross(n_open, Z_UP)) > 0 else "right"
         handle = HandleEstimate(
             grasp_point=pf.to_world(s_h, z_h, config.standoff_prior),  # standoff unseen from afar
             lever_direction=pf.right * (1.0 if s_hinge > s_h else -1.0),

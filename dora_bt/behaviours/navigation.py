@@ -6,7 +6,8 @@ import numpy as np
 from py_trees.ports import PortInformation
 
 from ..navigation import PathFollower, PlanningError, clearance_map, plan_path, wrap
-from ..skills.door_opening import standoff_base_pose
+from ..perception import DoorEstimate
+from ..skills.door_opening import DoorTarget, standoff_base_pose
 from .base import RobotBehaviour, Status
 
 
@@ -78,7 +79,7 @@ class Navigate(RobotBehaviour):
     with ``center`` and ``normal``), ``distance`` m from it and ``lateral`` m to the
     side. FAILURE when no path exists or the goal is blocked."""
 
-    INPUT_PORTS = {"target": PortInformation(data_type=object, description="DoorEstimate (world)")}
+    INPUT_PORTS = {"target": PortInformation(data_type=DoorEstimate, description="DoorEstimate (world)")}
     OUTPUT_PORTS = {"goal": PortInformation(data_type=tuple, required=False, description="(x, y, yaw) base goal")}
 
     def __init__(self, name: str, distance: float = 2.0, lateral: float = 0.0, timeout: float = 60.0, **kwargs):
@@ -139,7 +140,7 @@ class NavigateToHandle(Navigate):
     skills expect the base: :func:`dora_bt.skills.door_opening.standoff_base_pose`
     (its defaults are tuned per opening direction, so the leaf's sweep clears the base)."""
 
-    INPUT_PORTS = {"target": PortInformation(data_type=object, description="DoorTarget")}
+    INPUT_PORTS = {"target": PortInformation(data_type=DoorTarget, description="DoorTarget")}
     OUTPUT_PORTS = {"goal": PortInformation(data_type=tuple, required=False, description="(x, y, yaw) base goal")}
 
     def __init__(self, name: str, timeout: float = 40.0, **kwargs):

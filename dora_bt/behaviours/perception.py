@@ -26,6 +26,8 @@ class _FrameCollector(RobotBehaviour):
         self._estimates: list = []
         self._taken = 0
         self.last_frame = None
+        self.latest = None  # the latest frame's door estimate, or None
+        self.last_detection = None  # the detection the latest estimate came from
         self.last_detections: list = []  # 2-D detections of the latest frame, for the recorder
 
     def _reset_collection(self) -> None:
@@ -38,7 +40,7 @@ class _FrameCollector(RobotBehaviour):
         self.last_frame = frame
         doors = [d for d in self.detector.detect(frame) if d.label == "door"]
         self.last_detections = doors
-        estimate = None
+        estimate = self.last_detection = None
         for det in doors:
             estimate = perception.estimate_door_from_detection(frame, det)
             if estimate is not None:
@@ -62,7 +64,7 @@ class DetectDoor(_FrameCollector):
     FAILURE when no door is seen (a valid outcome: the tree searches by turning)."""
 
     INPUT_PORTS: dict = {}
-    OUTPUT_PORTS = {"door": PortInformation(data_type=object, required=False, description="DoorEstimate (world)")}
+    OUTPUT_PORTS = {"door": PortInformation(data_type=perception.DoorEstimate, required=False, description="DoorEstimate (world)")}
 
     def initialise(self) -> None:
         self._reset_collection()
@@ -89,8 +91,8 @@ class RemeasureIfAtEdge(_FrameCollector):
     drive to the viewpoint perception proposes and measure again; SUCCESS with the
     (possibly refined) ``door``. FAILURE only if the viewpoint cannot be reached."""
 
-    INPUT_PORTS = {"door": PortInformation(data_type=object, description="DoorEstimate to check")}
-    OUTPUT_PORTS = {"refined": PortInformation(data_type=object, required=False, description="re-measured DoorEstimate")}
+    INPUT_PORTS = {"door": PortInformation(data_type=perception.DoorEstimate, description="DoorEstimate to check")}
+    OUTPUT_PORTS = {"refined": PortInformation(data_type=perception.DoorEstimate, required=False, description="re-measured DoorEstimate")}
 
     def __init__(self, name: str, frames: int = 3, **kwargs):
         super().__init__(name=name, frames=frames, **kwargs)
@@ -110,8 +112,7 @@ class RemeasureIfAtEdge(_FrameCollector):
             # Judge the estimate against a fresh frame from where it was taken.
             self._collect()
             odom = self.robot.odometry()
-            detection = getattr(self, "last_detection", None) if self._estimates else None
-            view = perception.check_view(self.last_frame, door, detection, base_pose=(odom.x, odom.y, odom.yaw))
+            view = perception.check_view(self.last_frame, door, self.last_detection, base_pose=(odom.x, odom.y, odom.yaw))
             self._reset_collection()
             if view.trusted:
                 self._set_output("refined", door)
@@ -157,10 +158,10 @@ class DetectHandle(_FrameCollector):
     with ``handle`` (HandleEstimate), ``hinge`` (point on the hinge axis, world) and
     ``target`` (the DoorTarget the manipulation behaviours act on)."""
 
-    INPUT_PORTS = {"door": PortInformation(data_type=object, description="DoorEstimate from afar")}
+    INPUT_PORTS = {"door": PortInformation(data_type=perception.DoorEstimate, description="DoorEstimate from afar")}
     OUTPUT_PORTS = {
-        "handle": PortInformation(data_type=object, required=False, description="HandleEstimate (world)"),
-        "hinge": PortInformation(data_type=object, required=False, description="hinge axis point (world)"),
+        "handle": PortInformation(data_type=perception.HandleEstimate, required=False, description="HandleEstimate (world)"),
+        "hinge": PortInformation(data_type=np.ndarray, required=False, description="hinge axis point (world, m)"),
         "target": PortInformation(data_type=DoorTarget, required=False, description="DoorTarget for manipulation"),
     }
 

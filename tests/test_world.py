@@ -208,3 +208,21 @@ def test_gripper_squeezes_with_the_commanded_force():
             assert value == pytest.approx(force, rel=0.1)
     with pytest.raises(DoraError):
         w.robot.command_gripper(0.0, force=100.0)
+
+
+def test_whole_body_ik_moves_the_base_along_its_heading_only(world):
+    """A hand target 0.8 m beyond the arm's reach is reached by moving the base too,
+    which never slips sideways (the no-sideways equality in the IK)."""
+    T = world.robot.hand_pose()
+    target = T.copy()
+    target[:3, 3] += 0.8 * T[:3, 2] + np.array([0.0, 0.0, -0.1])  # along the approach axis, lower
+    start = world.robot.odometry()
+    world.robot.command_hand(target, whole_body=True)
+    worst_slip = 0.0
+    for _ in range(120):
+        world.step(0.05)
+        worst_slip = max(worst_slip, abs(world.robot.odometry().v_lateral))
+    reached = world.robot.hand_pose()
+    assert np.linalg.norm(reached[:3, 3] - target[:3, 3]) < 5e-3
+    assert np.linalg.norm(world.robot.odometry().xy - start.xy) > 0.3  # the base did move
+    assert worst_slip <= 0.01

@@ -458,6 +458,7 @@ class _OpenLaw:
         self.fault_kind: str | None = None
         self.fault_time: float | None = None
         self.reached = False
+        self.fault_time_or_reached = math.inf
         # Travel of the hand along its path (m, horizontal): a 90 deg opening sweeps about
         # radius * pi/2 whatever the hinge estimate does; see AdaptiveOpen.
         self.radius0 = float(np.linalg.norm((T_start[:3, 3] - tg.p_hinge_world)[:2]))
@@ -474,19 +475,19 @@ class _OpenLaw:
 
     def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
         if self.T_hold is not None:
-            return self.T_hold, False
+            return self.T_hold, self.skill.base == "whole_body"
         f_raw = wrench.force_world
         force = self.filter.update(self.tare.update(f_raw), dt)
         status = self.monitor.update(t, force, self.robot.gripper_width())
         if not status.ok:
             kind = "force_limit" if status.state is GraspState.FORCE_LIMIT else "lost_grasp"
             self._stop(T_world_hand, kind, status.message, t)
-            return self.T_hold, False
+            return self.T_hold, self.skill.base == "whole_body"
         try:
             out = self.ctrl.update(T_world_hand[:3, 3], f_raw, dt)
         except ControlError as e:
             self._stop(T_world_hand, "control", str(e), t)
-            return self.T_hold, False
+            return self.T_hold, self.skill.base == "whole_body"
         self.skill.last_output = out
         self.travel += float(np.linalg.norm((T_world_hand[:3, 3] - self._p_prev)[:2]))
         self._p_prev = T_world_hand[:3, 3].copy()
@@ -511,8 +512,9 @@ class _OpenLaw:
                 # not the door: fail rather than report an open door.
                 self._stop(T_world_hand, "estimate", f"door angle estimate {math.degrees(out.door_angle_est):.0f} deg "
                            f"but the hand travelled only {self.travel:.2f} m (< {need:.2f} m)", t)
-                return self.T_hold, False
+                return self.T_hold, self.skill.base == "whole_body"
             self.reached = True
+            self.fault_time_or_reached = t
             self._stop(T, None, None, t)
         if self.skill.base == "follow":
             self._follow(T_world_hand)
@@ -555,14 +557,21 @@ class AdaptiveOpen(Skill):
 
     How the base takes part (``base``):
 
-    * ``"follow"`` (default): arm-only IK, and a base servo along the base's heading
+    * ``"auto"`` (default): ``"whole_body"`` for a pull door, ``"follow"`` for a push door.
+    * ``"whole_body"``: the robot's whole-body IK (:class:`dora_bt.world.motion.ArmIK`):
+      the posture target is the arm's posture at the start of the pull, the base's
+      velocity costs more than the arm's, the base keeps off the leaf (collision
+      avoidance) and the differential drive's no-sideways constraint holds. The base
+      moves as the hand's arc needs and the arm stays bent. On the 20 random rooms'
+      pull doors: peaks 8-35 N, final hinge error 1-2 mm (follow: 8-83 N, 1-26 mm).
+      Not for push doors: the base must pass the casing, and mink's collision
+      avoidance drops pairs of a body and its parent (the base's is the world, which
+      holds the casing), so the base cut the corner into it.
+    * ``"follow"``: arm-only IK, and a base servo along the base's heading
       (:meth:`_OpenLaw._follow`) keeps the hand ``reach`` m ahead of the base, so the
       base backs away from a pulled door and drives into the doorway behind a pushed
-      one. The IK sees the moving base at the next tick.
-    * ``"whole_body"``: the robot's whole-body IK. In this simulation its posture
-      task swings the base round at the first tick (the arm far from its home
-      posture, the base cheap) and the lagging base servo shakes the hand off the
-      handle within a few degrees, so it is not the default.
+      one, straight through the middle of it (:func:`standoff_base_pose`). The IK
+      sees the moving base at the next tick.
     * ``"fixed"``: arm only; the arm runs out of reach or meets the leaf at 30-70 deg.
 
     Success when the door angle estimated by the law (the hand's sweep about the
@@ -593,15 +602,17 @@ class AdaptiveOpen(Skill):
     def __init__(self, target: DoorTarget, *, config: AdaptiveConfig = AdaptiveConfig(), force_limit: float = 80.0,
                  target_angle: float = math.pi / 2, grasp_width: float | None = None,
                  T_start: np.ndarray | None = None, backoff: float = 0.12, timeout: float = 40.0,
-                 base: str = "follow", reach: tuple[float, float] = (0.6, 0.95),
+                 base: str = "auto", reach: tuple[float, float] = (0.6, 0.95),
                  bearing_max: float = math.radians(40.0),
                  base_gain: float = 1.0, base_speed: float = 0.3, base_turn_rate: float = 0.2,
                  lost_width: float = 0.006, angle_margin: float = math.radians(5.0),
                  min_travel_frac: float = 0.6):
         super().__init__()
         self.lost_width, self.angle_margin, self.min_travel_frac = lost_width, angle_margin, min_travel_frac
-        if base not in ("follow", "whole_body", "fixed"):
-            raise InvalidSpec("AdaptiveOpen", "base", base, "'follow', 'whole_body' or 'fixed'")
+        if base not in ("auto", "follow", "whole_body", "fixed"):
+            raise InvalidSpec("AdaptiveOpen", "base", base, "'auto', 'follow', 'whole_body' or 'fixed'")
+        if base == "auto":
+            base = "whole_body" if target.opens == "pull" else "follow"
         self.base, self.reach, self.bearing_max = base, reach, bearing_max
         self.base_gain, self.base_speed, self.base_turn_rate = base_gain, base_speed, base_turn_rate
         if not force_limit > 0:
@@ -643,6 +654,12 @@ class AdaptiveOpen(Skill):
             return SkillResult(RUNNING, f"adaptive_open: {law.fault_kind}: {law.fault}; letting go")
         angle = math.degrees(self.door_angle_est)
         if law.reached:
+            odo = robot.odometry()
+            if self.base == "whole_body" and (abs(odo.v) > 0.01 or abs(odo.omega) > 0.02) \
+                    and robot.time - law.fault_time_or_reached < 1.0:
+                # the whole-body IK holds the hand while the base comes to rest; holding the
+                # arm's joints now would let the coasting base drag the hand
+                return SkillResult(RUNNING, f"adaptive_open: door at {angle:.1f} deg (estimated), base stopping")
             robot.run_hand_controller(None)  # hold the pose reached
             return SkillResult(SUCCESS, f"adaptive_open: door at {angle:.1f} deg (estimated) after "
                                         f"{robot.time - self.t_pull_start:.1f} s")

@@ -8,7 +8,11 @@ with daqp at the control rate (100 Hz). Two modes:
   DofFreezingTask passed as an equality constraint;
 * whole body: the base's planar dofs join in, with the differential drive's
   no-sideways constraint ``-sin(yaw) vx + cos(yaw) vy = 0`` as a second equality
-  (:class:`NoSidewaysTask`), and CollisionAvoidanceLimit keeps the arm off the door.
+  (:class:`NoSidewaysTask`), and CollisionAvoidanceLimit keeps the arm links and the
+  base's hull off the door leaf. On entering whole-body mode the posture target
+  becomes the arm's posture at that moment (home again in arm-only mode), and a
+  DampingTask makes base velocity costlier than arm velocity: the base moves only as
+  far as the hand's path needs (see :meth:`ArmIK._switch_posture`).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from mink.constants import dof_width
 
 from .robot import (
     ARM_JOINTS,
+    BASE_BODY,
     BASE_JOINTS,
     HAND_SITE,
     MAX_BASE_ACCEL,
@@ -31,6 +36,9 @@ from .robot import (
     MAX_BASE_YAW_RATE,
     ur10_limits,
 )
+
+
+BASE_DAMPING = 0.1  # whole-body velocity cost on the base dofs (see ArmIK)
 
 
 def _dofs(model: mujoco.MjModel, joints) -> list[int]:
@@ -79,9 +87,15 @@ class ArmIK:
         self.limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, velocities)]
         self.collision_limit = None
         if door_geoms and arm_geoms:
+            # The base's hull against the leaf too: a whole-body base is free to drive into
+            # the swing of a pulled leaf (it met the leaf at 94 deg, 120 N). Not against the
+            # casing or walls: mink drops pairs of a body and its parent, and the base's
+            # parent is the world, which holds them.
+            base_body = model.body(BASE_BODY).id
+            base_geoms = [i for i in range(model.ngeom) if model.geom_bodyid[i] == base_body and model.geom_contype[i]]
             self.collision_limit = mink.CollisionAvoidanceLimit(
                 model,
-                geom_pairs=[(list(arm_geoms), list(door_geoms))],
+                geom_pairs=[(list(arm_geoms) + base_geoms, list(door_geoms))],
                 minimum_distance_from_collisions=0.02,
                 collision_detection_distance=0.15,
             )
@@ -93,6 +107,14 @@ class ArmIK:
         self._freeze_arm_only = mink.DofFreezingTask(model, sorted(set(range(model.nv)) - arm))
         self._freeze_whole_body = mink.DofFreezingTask(model, sorted(set(range(model.nv)) - arm - base))
         self._no_sideways = NoSidewaysTask(model)
+        # Whole body: a velocity cost on the base's planar dofs (against the arm's posture
+        # cost 1e-2), so that the arm makes the quick corrections and the base, slow to
+        # accelerate, carries the hand over the long run.
+        base_cost = np.zeros(model.nv)
+        base_cost[self.base_dofs] = BASE_DAMPING
+        self._base_damping = mink.DampingTask(model, cost=base_cost)
+        self._posture_home = None
+        self._whole_body_since = None
         # Passive joints can sit a hair outside their range; ConfigurationLimit would make
         # the QP infeasible, so clip them before each solve.
         scalar = np.isin(model.jnt_type, (mujoco.mjtJoint.mjJNT_HINGE.value, mujoco.mjtJoint.mjJNT_SLIDE.value))
@@ -102,26 +124,46 @@ class ArmIK:
         self._clip_hi = model.jnt_range[clipped, 1] - 1e-6
 
     def set_posture(self, q: np.ndarray) -> None:
+        self._posture_home = np.array(q, dtype=float)
         self.posture_task.set_target(q)
+        self._whole_body_since = None
 
     def solve(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool) -> np.ndarray:
         """Joint velocity (nv,) that moves the hand towards ``T_world_hand`` over ``dt`` s."""
         q = self._clip(q)
         self.configuration.update(q)
         self.hand_task.set_target(mink.SE3.from_matrix(T_world_hand))
+        self._switch_posture(q, whole_body)
         constraints = [self._freeze_whole_body, self._no_sideways] if whole_body else [self._freeze_arm_only]
         limits = list(self.limits)
-        if whole_body and self.collision_limit is not None:
-            limits.append(self.collision_limit)
+        tasks = [self.hand_task, self.posture_task]
+        if whole_body:
+            tasks.append(self._base_damping)
+            if self.collision_limit is not None:
+                limits.append(self.collision_limit)
         return mink.solve_ik(
             self.configuration,
-            [self.hand_task, self.posture_task],
+            tasks,
             dt,
             solver="daqp",
             damping=1e-3,
             limits=limits,
             constraints=constraints,
         )
+
+    def _switch_posture(self, q: np.ndarray, whole_body: bool) -> None:
+        """Whole body: the posture target is the arm's posture when whole-body motion
+        began, not home. Against home, the arm at a grasp is far from its target and the
+        free base is the cheap way to close the gap: the base swung round at the first
+        tick. Against its own start posture the arm has no reason to move but the hand
+        task, and the base damping makes the base move only as the hand's path needs.
+        Arm only: back to the home posture set by :meth:`set_posture`."""
+        if whole_body and self._whole_body_since is None:
+            self._whole_body_since = q.copy()
+            self.posture_task.set_target(q)
+        elif not whole_body and self._whole_body_since is not None:
+            self._whole_body_since = None
+            self.posture_task.set_target(self._posture_home)
 
     def hand_error(self) -> np.ndarray:
         """Hand task error (6,) at the last solve: translation (m), rotation (rad)."""

@@ -7,6 +7,7 @@ The ground truth is used only to place the robot where a test says and to score.
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 import pytest
@@ -174,6 +175,93 @@ def test_no_door_no_detection(workshop, detector, pose):
     frame = _look(workshop, pose)
     assert detector.detect(frame) == []
     assert estimate_door(frame, detector) is None
+
+
+def _door_in_image(frame, truth, margin: float = 0.25) -> bool:
+    """Whether any part of the leaf, its casing and ``margin`` m of wall around it
+    projects into the image (or within 40 px of it)."""
+    along = np.cross([0.0, 0.0, 1.0], truth.normal)
+    s, z = np.meshgrid(
+        np.linspace(-truth.width / 2 - margin, truth.width / 2 + margin, 15), np.linspace(0.0, truth.height + margin, 15)
+    )
+    p_world = truth.center - [0.0, 0.0, truth.center[2]] + s.reshape(-1, 1) * along + z.reshape(-1, 1) * [0.0, 0.0, 1.0]
+    T = frame.T_world_camera
+    p_cam = (p_world - T[:3, 3]) @ T[:3, :3]
+    p_cam = p_cam[p_cam[:, 2] > 0.05]
+    uv = frame.intrinsics.project(p_cam)
+    K = frame.intrinsics
+    return bool(np.any((uv[:, 0] > -40) & (uv[:, 0] < K.width + 40) & (uv[:, 1] > -40) & (uv[:, 1] < K.height + 40)))
+
+
+NO_DOOR_VIEWS = int(os.environ.get("DORA_BT_NO_DOOR_VIEWS", "96"))
+"""Views of the random-room no-door test; 1,600 (``DORA_BT_NO_DOOR_VIEWS=1600``, ~2 min)
+gave no false detection either."""
+
+
+def test_no_door_no_detection_in_random_rooms(detector):
+    """Random rooms and looks, views with no part of the door or its casing in them: half
+    facing a wall from 1-2 m (camera to wall), where a band of wall under a metre tall
+    between two colour steps would pass for a close-up leaf were it not for the handle it
+    must hold; half anywhere in the room, any heading."""
+    seeds = range(100, 100 + max(1, NO_DOOR_VIEWS // 12))
+    views = false = 0
+    for seed in seeds:
+        world = _world("random", seed=seed)
+        truth = world.truth.door()
+        half = truth.center[1] - 0.06  # the door's wall is the north one, y = +half
+        rng = np.random.default_rng(seed)
+        taken = tries = 0
+        while taken < 12 and tries < 200:
+            tries += 1
+            if tries % 2:
+                x, y = rng.uniform(-half + 0.7, half - 0.7, 2)
+                yaw = rng.uniform(-np.pi, np.pi)
+            else:
+                yaw_wall = (0.0, np.pi, -np.pi / 2, np.pi / 2)[rng.integers(4)]  # E, W, S, N
+                n = np.array([np.cos(yaw_wall), np.sin(yaw_wall)])
+                xy = n * (half - rng.uniform(1.0, 2.0) - 0.72) + n[::-1] * rng.uniform(-half + 0.8, half - 0.8) * (n[::-1] != 0)
+                x, y, yaw = xy[0], xy[1], yaw_wall + rng.uniform(-0.35, 0.35)
+            frame = _look(world, (x, y, yaw), seed=tries)
+            if _door_in_image(frame, truth):
+                continue
+            taken += 1
+            false += bool(detector.detect(frame))
+        views += taken
+    assert views >= 0.9 * len(seeds) * 12
+    assert false == 0, f"{false} false detections in {views} views"
+
+
+@pytest.mark.parametrize(
+    "seed,lateral", [(31, 0.0), (20, 0.3), (2, 0.0), (7, -0.3)], ids=["pull-right", "pull-left", "push-right", "push-left"]
+)
+def test_close_range_leaf_with_a_low_handle(seed, lateral, detector):
+    """Camera ~1.3 m from the leaf (base 2 m): under a metre of it in view, cut by the
+    image at the top and the bottom, the lever (0.85-0.92 m high) near the image's bottom
+    edge. The handle is what makes it a leaf; the opening side comes from what stands
+    beside its edges (the wall beyond the casing may be out of view)."""
+    world = _world("random", seed=seed)
+    truth = world.truth.door()
+    assert truth.handle_point[2] < 0.93
+    pose = _facing(world, 2.0, lateral=lateral)
+    frame = _look(world, pose)
+    dets = detector.detect(frame)
+    assert len(dets) == 1
+    est = estimate_door_from_detection(frame, dets[0])
+    assert est is not None and not est.height_measured
+    assert np.linalg.norm(est.center[:2] - truth.center[:2]) < 0.01  # the height is a prior
+    assert _angle_deg(est.normal, truth.normal) < NORMAL_TOL
+    assert abs(est.width - truth.width) < WIDTH_TOL
+    assert est.opens == truth.opens and est.hinge_side == truth.hinge_side
+    assert np.linalg.norm(est.hinge_point - truth.hinge_point) < HINGE_TOL
+    assert np.linalg.norm(est.handle.grasp_point - truth.handle_point) < 0.05  # coarse: the standoff is a prior
+    view = check_view(frame, est, dets[0], base_pose=pose)
+    assert "top-unseen" in view.reasons
+    if seed == 31:  # the proposed pose sees the whole leaf: trusted and accurate
+        frame = _look(world, view.proposed_pose)
+        est = estimate_door(frame, detector)
+        assert check_view(frame, est, base_pose=view.proposed_pose).trusted
+        _assert_door(est, truth)
+        assert est.hinge_side == truth.hinge_side and est.opens == truth.opens
 
 
 def test_door_detect_scene_both_doors(detector):

@@ -710,9 +710,13 @@ def _find_handle_blob(frame: RGBDFrame, pf: PlaneFrame, sL: float, sR: float, re
     mid = img[k:-k]
     up = cv2.absdiff(mid, img[: -2 * k])
     down = cv2.absdiff(mid, img[2 * k :])
-    # The largest channel difference, to the leaf above and to the leaf below.
-    dist = cv2.min(cv2.max(cv2.max(up[..., 0], up[..., 1]), up[..., 2]), cv2.max(cv2.max(down[..., 0], down[..., 1]), down[..., 2]))
-    ok = ok[k:-k] & ok[: -2 * k] & ok[2 * k :]
+    # The largest channel difference, to the leaf above and to the leaf below; near the
+    # image's top or bottom edge (a low lever seen close up), to the one of them in view.
+    d_up = cv2.max(cv2.max(up[..., 0], up[..., 1]), up[..., 2])
+    d_down = cv2.max(cv2.max(down[..., 0], down[..., 1]), down[..., 2])
+    ok_up, ok_down = ok[: -2 * k], ok[2 * k :]
+    dist = np.where(ok_up & ok_down, cv2.min(d_up, d_down), np.where(ok_up, d_up, d_down))
+    ok = ok[k:-k] & (ok_up | ok_down)
     mask = ((dist > 12) & ok).astype(np.uint8)  # RGB units (0-255)
     n, lbl, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     best, best_score = None, 0.0

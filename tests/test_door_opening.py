@@ -24,6 +24,7 @@ from dora_bt.skills import (
     door_opening_skills,
     SkillResult,
     open_door_sequence,
+    resolve_grasp_yaw,
     run_skill,
     standoff_base_pose,
 )
@@ -72,6 +73,18 @@ def test_target_poses_follow_the_grasp_frame_convention():
     np.testing.assert_allclose(T[:3, 1], [0, 0, -1], atol=1e-12)  # fingers close vertically
     np.testing.assert_allclose(t.spindle_world, [0.365, 3.94, 1.0], atol=1e-12)
     np.testing.assert_allclose(t.pregrasp_pose(0.15)[:3, 3], [0.3, 3.79, 1.0], atol=1e-12)
+
+
+def test_push_grasp_yaw_depends_on_the_latch_side_and_turns_towards_the_latch_edge():
+    # Door in the plane y = 4, robot at y < 4 facing +y, door opens away (push).
+    for hinge_x, latch_left, yaw_deg in ((0.45, True, 20.0), (-0.45, False, 40.0)):
+        t = DoorTarget(np.array([-0.3 * np.sign(hinge_x), 3.94, 1.0]), np.array([np.sign(hinge_x), 0, 0]),
+                       np.array([0, 1.0, 0]), np.array([hinge_x, 4.0, 1.0]), "push", 0.13)
+        assert t.latch_on_robot_left is latch_left
+        assert math.degrees(resolve_grasp_yaw(t)) == pytest.approx(yaw_deg)
+        z = t.grasp_pose(resolve_grasp_yaw(t))[:3, 2]
+        assert z @ t.latch_dir_world > 0.3  # the approach leans towards the latch edge
+        assert resolve_grasp_yaw(t, 0.1) == 0.1
 
 
 def test_pull_door_opens_from_a_20_percent_hinge_offset():

@@ -21,7 +21,7 @@ The steps, in order (:func:`door_opening_skills`)::
 Grasp frame (interface conventions): hand z = approach = into the door face on the
 robot's side, hand y = the fingers' closing axis = world down (the wrist camera then
 sits above the housing), hand x = y x z, along the bar; for push doors the hand is
-yawed 40 deg about the vertical (:data:`DEFAULT_GRASP_YAW`) so that the wrist clears
+yawed 15-40 deg about the vertical (:func:`resolve_grasp_yaw`) so that the arm clears
 the latch-side jamb as it follows the handle through the doorway.
 
 Lever kinematics. The bar turns about the spindle axis (the leaf normal). With
@@ -54,7 +54,9 @@ from ..interface import Robot, Wrench
 RUNNING, SUCCESS, FAILURE = "running", "success", "failure"
 Z_WORLD = np.array([0.0, 0.0, 1.0])
 GRIPPER_OPEN = 0.11  # m, the RG2's full stroke (clipped by the robot anyway)
-DEFAULT_GRASP_YAW = {"pull": 0.0, "push": math.radians(40.0)}  # rad, see DoorTarget.grasp_pose
+# rad, see DoorTarget.grasp_pose and resolve_grasp_yaw; push doors by the side the latch
+# edge is on, seen by the robot facing the door
+DEFAULT_GRASP_YAW = {"pull": 0.0, "push_latch_right": math.radians(40.0), "push_latch_left": math.radians(20.0)}
 
 
 @dataclass(frozen=True)
@@ -131,6 +133,12 @@ class DoorTarget:
         return -self.n_robot_world
 
     @property
+    def latch_on_robot_left(self) -> bool:
+        """True when the latch edge is to the robot's left as it faces the door face it
+        stands in front of (seen from above)."""
+        return bool(np.cross(Z_WORLD, self.approach_world) @ self.latch_dir_world > 0)
+
+    @property
     def spindle_world(self) -> np.ndarray:
         if self.p_spindle_world is not None:
             return self.p_spindle_world.copy()
@@ -169,12 +177,26 @@ class DoorTarget:
 
 
 def resolve_grasp_yaw(target: DoorTarget, yaw: float | None = None) -> float:
-    """``yaw`` (rad), or when ``None`` the default for the door's opening direction
-    (:data:`DEFAULT_GRASP_YAW`). The grasp skills resolve their yaw here, so that a
-    caller that names none (the tree's behaviours) grasps as :func:`door_opening_skills`
-    does: a push door grasped square-on (yaw 0) jams the wrist against the latch-side
-    jamb at 15-20 deg, and the law's hinge estimate then runs away."""
-    return DEFAULT_GRASP_YAW[target.opens] if yaw is None else float(yaw)
+    """``yaw`` (rad), or when ``None`` the default for the door (:data:`DEFAULT_GRASP_YAW`).
+
+    The grasp skills resolve their yaw here, so that a caller that names none (the
+    tree's behaviours) grasps as :func:`door_opening_skills` does. Pull doors: 0.
+    Push doors, by the side the latch edge is on as the robot faces the door
+    (:attr:`DoorTarget.latch_on_robot_left`), since the arm is not symmetric:
+
+    * latch on the right: 40 deg. Below about 25 deg the forearm meets the latch-side
+      casing at 20-40 deg of opening (square-on, the force limit trips or the hinge
+      estimate runs away while the hand is stuck).
+    * latch on the left: 20 deg. The wrist clears the casing with 0-40 deg on a good
+      hinge estimate (with one 30 % short, 15 deg brushed it: 57 N), and yaw costs
+      grip: the palm meets the bar obliquely and wedges it along its axis (35 kg
+      leaf: 9 mm slip at 40 deg, 3.3 mm at 25, 1.7 mm at 20).
+    """
+    if yaw is not None:
+        return float(yaw)
+    if target.opens == "pull":
+        return DEFAULT_GRASP_YAW["pull"]
+    return DEFAULT_GRASP_YAW["push_latch_left" if target.latch_on_robot_left else "push_latch_right"]
 
 
 def standoff_base_pose(target: DoorTarget, distance: float | None = None, lateral: float | None = None,

@@ -22,7 +22,9 @@ used only where it is good, for the *plane*; the *extent* comes from colour:
 4. **Side.** The wall beside the casing is measured along the leaf's normal: a leaf
    flush with the wall opens towards the viewer (pull); one recessed behind the wall
    face by more than ``recess_threshold`` opens away (push: its robot-side face lies
-   the wall's thickness minus the leaf's behind the wall face).
+   the wall's thickness minus the leaf's behind the wall face). Close up, where the
+   wall beyond the casing is out of view, the front of what stands right beside the
+   leaf's edges (the casing's face, or a recessed leaf's jamb) stands in for it.
 5. **Handle and hinge.** From afar the lever is the thin horizontal blob inside the
    leaf at handle height whose colour differs from the leaf above and below it; the
    hinge is the vertical edge farther from it (thesis §3.3.6), and the lever points

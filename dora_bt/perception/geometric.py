@@ -16,9 +16,12 @@ standing on the floor in (or a few cm behind) a vertical plane, bounded by colou
    region is tested as a leaf: its width, its top (a real edge at door height, or cut
    by the image's top), its bottom (near the floor, or cut by the image's bottom),
    straight vertical sides, a nearly full bounding box, at least one side that is a
-   real edge (not the image border). A region cut by the image on one side *and* at
-   the top could as well be the wall beside a casing: it must hold a lever-sized hole
-   at handle height (the handle) to count.
+   real edge (not the image border: 3 cm past its colour step are in view). A region
+   cut by the image on one side *and* at the top could as well be the wall beside a
+   casing: it must hold a lever-sized hole at handle height (the handle) to count. So
+   must one cut at the top *and* the bottom with under a metre in view (close up: a
+   camera 1.2-1.8 m from a leaf sees 0.95-1.4 m of it), which could as well be a band of
+   wall between two colour steps; at least ``min_height`` must be in view.
 
 The score (0-1) grows with the fill of the bounding box, the share of the outline
 (left, right, top, handle) actually seen and the height in view. The mask of each
@@ -61,6 +64,8 @@ class GeometricDoorDetector:
 
     Lengths in m. ``max_range``: ignore depth beyond this. ``edge_step``: the colour step
     (0-255 RGB units per rectified pixel, in the strongest channel) that separates regions.
+    ``min_height``: the least height of leaf in view (0.7 m: the lever low, at 0.85 m,
+    and the camera 1.2 m from the leaf at 1.27 m height sees it from 0.8 m up).
     """
 
     def __init__(

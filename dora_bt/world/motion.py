@@ -38,7 +38,11 @@ from .robot import (
 )
 
 
-BASE_DAMPING = 0.1  # whole-body velocity cost on the base dofs (see ArmIK)
+# Whole-body velocity cost on the base dofs (see ArmIK). On the random rooms' pull doors
+# (mission, 10 doors): 0.2-0.3 peaks 21-36 N; 0.1 up to 57 N (the base jitters against
+# the rigid door); 0.03 and 1.0 trip the force limit on some (a base too free, or one
+# that barely moves and leaves the arm stretched).
+BASE_DAMPING = 0.2
 
 
 def _dofs(model: mujoco.MjModel, joints) -> list[int]:

@@ -87,14 +87,22 @@ def test_push_grasp_yaw_depends_on_the_latch_side_and_turns_towards_the_latch_ed
         assert resolve_grasp_yaw(t, 0.1) == 0.1
 
 
-def test_pull_door_opens_from_a_20_percent_hinge_offset():
+def test_pull_door_opens_from_a_20_percent_hinge_offset_with_the_whole_body():
     world = _world("pull")
+    est, true = _target(world, 0.2)
+    base0 = np.array(standoff_base_pose(true))
     seq, peak_deg = _open(world, 0.2)
     assert seq.success, seq.steps
     assert math.degrees(world.truth.door().angle) >= 90.0
     opener = seq.skill("adaptive_open")
+    assert opener.base == "whole_body"
     assert max(opener.trace.force_norm) < 60.0
     assert opener.trace.t[-1] - opener.t_pull_start < 20.0
+    err0 = np.linalg.norm((est.p_hinge_world - true.p_hinge_world)[:2])
+    err = np.linalg.norm((opener.last_output.p_hinge_est - true.p_hinge_world)[:2])
+    assert err <= err0 / 2
+    odo = world.robot.odometry()
+    assert np.linalg.norm([odo.x - base0[0], odo.y - base0[1]]) > 0.1  # the base took part
 
 
 def test_push_door_opens_and_the_base_follows_into_the_doorway():

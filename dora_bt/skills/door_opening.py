@@ -608,10 +608,11 @@ class AdaptiveOpen(Skill):
     (``"estimate"``: a hinge estimate that jumped while the arm was stuck, e.g. on the
     door casing, would otherwise report an open door) or after ``timeout`` s.
 
-    Known limit: the friction grasp creeps along the bar under the law's radial
-    tension (``f_radial_desired``, 2 N): on the 0.9 m pull door the hand ends 5-11 mm
-    further out along the bar after 90 deg (push: 2-5 mm); about 0.75 mm less per N
-    less tension. Speed and sensor noise do not change it.
+    Grasp slip (hand vs the true grasp point, max over the pull): 0.3-1.7 mm on the
+    hinge-offset bench and the random rooms since the pads' contacts are stiff
+    (world.robot ``PAD_SOLREF``); before, the pads sank into the bar and the hand crept
+    5-11 mm on pull doors. On push doors the grasp yaw wedges the bar along its axis
+    (the palm meets it obliquely): see :func:`resolve_grasp_yaw`.
 
     Logging attributes: ``last_output`` (the last :class:`ControlOutput`), ``trace``
     (:class:`OpenTrace`, per control tick), ``door_angle_est`` (rad), ``fault_kind``

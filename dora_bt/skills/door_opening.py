@@ -480,7 +480,7 @@ class _OpenLaw:
         self.fault_kind: str | None = None
         self.fault_time: float | None = None
         self.reached = False
-        self.fault_time_or_reached = math.inf
+        self.t_reached = math.inf
         # Travel of the hand along its path (m, horizontal): a 90 deg opening sweeps about
         # radius * pi/2 whatever the hinge estimate does; see AdaptiveOpen.
         self.radius0 = float(np.linalg.norm((T_start[:3, 3] - tg.p_hinge_world)[:2]))
@@ -536,7 +536,7 @@ class _OpenLaw:
                            f"but the hand travelled only {self.travel:.2f} m (< {need:.2f} m)", t)
                 return self.T_hold, self.skill.base == "whole_body"
             self.reached = True
-            self.fault_time_or_reached = t
+            self.t_reached = t
             self._stop(T, None, None, t)
         if self.skill.base == "follow":
             self._follow(T_world_hand)
@@ -679,7 +679,7 @@ class AdaptiveOpen(Skill):
         if law.reached:
             odo = robot.odometry()
             if self.base == "whole_body" and (abs(odo.v) > 0.01 or abs(odo.omega) > 0.02) \
-                    and robot.time - law.fault_time_or_reached < 1.0:
+                    and robot.time - law.t_reached < 1.0:
                 # the whole-body IK holds the hand while the base comes to rest; holding the
                 # arm's joints now would let the coasting base drag the hand
                 return SkillResult(RUNNING, f"adaptive_open: door at {angle:.1f} deg (estimated), base stopping")

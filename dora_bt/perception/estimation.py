@@ -476,7 +476,9 @@ def _fit_inverse_depth(xy: np.ndarray, w: np.ndarray) -> np.ndarray:
     return np.array([ab[0], ab[1], wm - m @ ab])
 
 
-def fit_leaf_plane(frame: RGBDFrame, region: np.ndarray, k: float = DEPTH_SIGMA_K, rng=None, stride: int = 4):
+def fit_leaf_plane(
+    frame: RGBDFrame, region: np.ndarray, k: float = DEPTH_SIGMA_K, rng=None, stride: int = 4, max_samples: int | None = None
+):
     """The leaf's plane from depth inside ``region`` (H, W bool), or None.
 
     A plane ``n . p = d`` in the optical frame has inverse depth linear in the
@@ -484,8 +486,10 @@ def fit_leaf_plane(frame: RGBDFrame, region: np.ndarray, k: float = DEPTH_SIGMA_
     ``sigma_z = k z^2`` the inverse depth's noise is the constant ``k``, so ordinary least
     squares on ``1/z`` is the maximum-likelihood fit (fitting 3-D points instead is
     biased at oblique views: the noise runs along the rays, not the normal). RANSAC on
-    8x8 block means (noise k/8), then least squares on every ``stride``-th pixel inside
-    +-3k. Returns (world point, world normal towards the camera, inlier fraction).
+    8x8 block means (noise k/8; hypotheses scored on at most 1500 of them where there
+    are over 2500), then least squares on every ``stride``-th pixel inside +-3k (a
+    coarser stride where that would be more than ``max_samples`` pixels). Returns
+    (world point, world normal towards the camera, inlier fraction).
     """
     K = frame.intrinsics
     cloud = block_cloud(frame)
@@ -506,14 +510,18 @@ def fit_leaf_plane(frame: RGBDFrame, region: np.ndarray, k: float = DEPTH_SIGMA_
     if not good.any():
         return None
     coefs = np.linalg.solve(A[good], bw[idx[good]][..., None])[..., 0]  # (K, 3)
-    pred = bxy @ coefs[:, :2].T + coefs[:, 2]
+    # A leaf filling the view (close up) has 4000 blocks: score on 1500 of them, then.
+    sub = rng.choice(n_b, 1500, replace=False) if n_b > 2500 else slice(None)
+    pred = bxy[sub] @ coefs[:, :2].T + coefs[:, 2]
     tol_b = 3.0 * k / BLOCK + 0.002
-    counts = (np.abs(pred - bw[:, None]) < tol_b).sum(0)
+    counts = (np.abs(pred - bw[sub, None]) < tol_b).sum(0)
     coef = coefs[int(np.argmax(counts))]
     inl = np.abs(bxy @ coef[:2] + coef[2] - bw) < tol_b
     if inl.sum() < 10:
         return None
     coef = _fit_inverse_depth(bxy[inl], bw[inl])
+    if max_samples is not None:  # a coarser stride where the region is big (close up)
+        stride = max(stride, int(np.ceil(np.sqrt(np.count_nonzero(region) / max_samples))))
     d = frame.depth[::stride, ::stride]
     ok = (d > 0) & region[::stride, ::stride]
     v, u = np.nonzero(ok)
@@ -539,7 +547,7 @@ def estimate_door_from_detection(
     where its plane or edges cannot be found."""
     K = frame.intrinsics
     region = _region_mask(det, frame.depth.shape)
-    fit = fit_leaf_plane(frame, region, config.depth_sigma_k)
+    fit = fit_leaf_plane(frame, region, config.depth_sigma_k, max_samples=12000)
     if fit is None:
         return None
     c, n, inlier_frac = fit
@@ -758,16 +766,17 @@ def _find_handle_in_depth(frame: RGBDFrame, pf: PlaneFrame, sL: float, sR: float
     u1, v1 = np.ceil(np.clip(uv.max(0), 0, [K.width, K.height])).astype(int)
     if u1 - u0 < 10 or v1 - v0 < 5:
         return None
-    depth = frame.depth[v0:v1, u0:u1]
-    vv, uu = np.mgrid[v0:v1, u0:u1]
+    dist = float(np.median(p_cam[:, 2]))
+    st = max(1, int(0.005 * K.fx / dist))  # a sample every 5 mm or so (close up the zone is big)
+    depth = frame.depth[v0:v1:st, u0:u1:st]
+    vv, uu = np.mgrid[v0:v1:st, u0:u1:st]
     rays = np.stack([(uu - K.cx) / K.fx, (vv - K.cy) / K.fy, np.ones(uu.shape)], -1)
     n_cam = T[:3, :3].T @ pf.normal
     z_plane = np.dot(pf.origin - cam, pf.normal) / (rays @ n_cam)
     ok = (depth > 0).astype(np.float32)
     proud = ((z_plane - depth) * ok).astype(np.float32)
-    dist = float(np.median(p_cam[:, 2]))
-    kh = max(3, int(round(0.015 * K.fy / dist)))
-    kw = max(5, int(round(0.08 * K.fx / dist)))
+    kh = max(3, int(round(0.015 * K.fy / dist / st)))
+    kw = max(5, int(round(0.08 * K.fx / dist / st)))
     num = cv2.boxFilter(proud, -1, (kw, kh), normalize=False)
     den = cv2.boxFilter(ok, -1, (kw, kh), normalize=False)
     mean = np.where(den >= 0.5 * kw * kh, num / np.maximum(den, 1.0), 0.0)

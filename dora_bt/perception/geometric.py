@@ -28,7 +28,9 @@ The score (0-1) grows with the fill of the bounding box, the share of the outlin
 :class:`Detection2D` is the leaf's quadrilateral in the image.
 
 Tested for no false detections on walls, corners and furniture of every scene (random
-poses, random looks), and for every view of the issue's grid where the leaf is in view.
+poses, random looks; in random rooms 96 views by default, 0 in 1,608 with
+``DORA_BT_NO_DOOR_VIEWS=1608``, half of them facing a wall from 1-2 m), and for every
+view of the issue's grid where the leaf is in view.
 """
 
 from __future__ import annotations

@@ -89,7 +89,6 @@ class Recorder:
         self.tick = 0
         self._last_frame_stamp = -1.0
         self._last_blackboard: dict[str, object] = {}
-        self._last_status: dict[str, str] = {}
         self._last_logged: dict[str, object] = {}
         # Per-tick series (body transforms, scalars) go out in columns every FLUSH_TICKS
         # ticks: one send per entity instead of one log call per entity and tick.
@@ -194,32 +193,34 @@ class Recorder:
     def _log_tree(self, tree) -> None:
         rec = self.rec
         nodes = self._nodes
-        ids = [str(n.id) for n in nodes]
-        status = [n.status.name for n in nodes]
         if self.tick == 0:
+            self._node_ids = [str(n.id) for n in nodes]
+            self._node_labels = [n.name.rsplit(".", 1)[-1] for n in nodes]
+            self._node_entities = [f"tree/state/{_entity(n.name)}" for n in nodes]
+            self._node_status = [None] * len(nodes)
             edges = [(str(n.parent.id), str(n.id)) for n in nodes if n.parent is not None]
             rec.log("tree/graph", rr.GraphEdges(edges, graph_type="directed"), static=True)
-            for n in nodes:
-                rec.log(
-                    f"tree/state/{_entity(n.name)}",
-                    rr.StateConfiguration(
-                        values=list(STATUS_COLOURS), labels=list(STATUS_COLOURS), colors=list(STATUS_COLOURS.values())
-                    ),
-                    static=True,
-                )
-        if any(self._last_status.get(n.name) != s for n, s in zip(nodes, status)):
+            lanes = rr.StateConfiguration(
+                values=list(STATUS_COLOURS), labels=list(STATUS_COLOURS), colors=list(STATUS_COLOURS.values())
+            )
+            for entity in self._node_entities:
+                rec.log(entity, lanes, static=True)
+        status = [n.status.name for n in nodes]
+        if status != self._node_status:
             rec.log(
                 "tree/graph",
-                rr.GraphNodes(ids, labels=[n.name.rsplit(".", 1)[-1] for n in nodes], colors=[STATUS_COLOURS[s] for s in status]),
+                rr.GraphNodes(self._node_ids, labels=self._node_labels, colors=[STATUS_COLOURS[s] for s in status]),
             )
-        for n, s in zip(nodes, status):
-            if self._last_status.get(n.name) != s:
-                rec.log(f"tree/state/{_entity(n.name)}", rr.StateChange(state=s))
-                self._last_status[n.name] = s
-            for text in getattr(n, "events", ())[:]:
-                rec.log("events", rr.TextLog(f"[{n.name}] {text}", level="INFO"))
-            if hasattr(n, "events"):
-                n.events.clear()
+            for k, s in enumerate(status):
+                if s != self._node_status[k]:
+                    rec.log(self._node_entities[k], rr.StateChange(state=s))
+            self._node_status = status
+        for n in nodes:
+            events = getattr(n, "events", None)
+            if events:
+                for text in events:
+                    rec.log("events", rr.TextLog(f"[{n.name}] {text}", level="INFO"))
+                events.clear()
 
     def _log_blackboard(self) -> None:
         # Entries are immutable values: a new object (or a new plain value) is a change.

@@ -145,6 +145,7 @@ class World:
     # -- episode -----------------------------------------------------------------
     def reset(self, base_pose: tuple[float, float, float] | None = None) -> None:
         mujoco.mj_resetData(self.model, self.data)
+        self.truth._cache = None
         x, y, yaw = base_pose if base_pose is not None else self.scene.start
         self.data.qpos[self._base_qpos] = (x, y, yaw)
         self.data.qpos[self._arm_qpos] = HOME_Q
@@ -544,6 +545,7 @@ class GroundTruth:
 
     def __init__(self, world: World):
         self._w = world
+        self._cache: tuple | None = None
         m = world.model
         self._ids = [
             dict(

@@ -48,7 +48,7 @@ def run(args) -> int:
     _, depth = world.render_camera()
     figures["depth_noise_ms"] = _ms(lambda: _noisy_depth(depth, world.noise, world.rng), 30)
     figures["rgbd_frame_ms"] = _ms(world.robot.rgbd, 20)
-    # Real-time factor: physics at 500 Hz + arm IK at 100 Hz tracking a moving target.
+    # Real-time factor: physics at 400 Hz + arm IK at 100 Hz tracking a moving target.
     world.reset()
     T0 = world.robot.hand_pose()
     sim_s = 5.0

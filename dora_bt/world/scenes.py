@@ -130,7 +130,9 @@ def random_look(rng: np.random.Generator) -> DoorLook:
 
 
 def _set_options(mj: mujoco.MjSpec) -> None:
-    mj.option.timestep = 0.002
+    # 400 Hz: four physics steps per 100 Hz control step. The stiffest element, the
+    # 30 kN/m pad contact on a ~0.13 kg finger (period ~13 ms), keeps >5 steps a period.
+    mj.option.timestep = 0.0025
     mj.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     mj.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     mj.option.impratio = 10.0

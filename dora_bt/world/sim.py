@@ -9,7 +9,7 @@ separate:
 * ``world.truth`` (:class:`GroundTruth`), for scoring and benchmarks only: the true
   door, handle and hinge poses, door angle and latch state.
 
-Time: physics at 500 Hz (``timestep`` 2 ms); the arm's IK and any hand controller at
+Time: physics at 400 Hz (``timestep`` 2.5 ms); the arm's IK and any hand controller at
 ``control_rate`` (100 Hz); the base's velocity servo every physics step.
 """
 

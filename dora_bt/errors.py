@@ -32,7 +32,3 @@ class TreeError(DoraError):
     def __init__(self, path: object, reason: str):
         self.path, self.reason = path, reason
         super().__init__(f"cannot load tree {path}: {reason}")
-
-
-class MotionError(DoraError):
-    """A motion command that the robot cannot carry out (unreachable, infeasible IK)."""

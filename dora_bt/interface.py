@@ -163,11 +163,6 @@ class OccupancyGrid:
             [self.origin[0] + (j + 0.5) * self.resolution, self.origin[1] + (i + 0.5) * self.resolution]
         )
 
-    def is_free(self, xy) -> bool:
-        i, j = self.cell_of(xy)
-        h, w = self.occupied.shape
-        return 0 <= i < h and 0 <= j < w and not self.occupied[i, j]
-
 
 @dataclass(frozen=True)
 class RobotDimensions:

@@ -169,10 +169,6 @@ class ArmIK:
             self._whole_body_since = None
             self.posture_task.set_target(self._posture_home)
 
-    def hand_error(self) -> np.ndarray:
-        """Hand task error (6,) at the last solve: translation (m), rotation (rad)."""
-        return self.hand_task.compute_error(self.configuration)
-
     def _clip(self, q: np.ndarray) -> np.ndarray:
         q = q.copy()
         q[self._clip_qpos] = np.clip(q[self._clip_qpos], self._clip_lo, self._clip_hi)

@@ -428,9 +428,6 @@ class SimRobot:
     def command_arm_home(self) -> None:
         self._w.command_arm_joints(HOME_Q)
 
-    def arm_at_home(self, tol: float = 0.01) -> bool:
-        return bool(np.max(np.abs(self._w.data.qpos[self._w._arm_qpos] - HOME_Q)) < tol)
-
     def command_gripper(self, width: float, force: float | None = None) -> None:
         """Open/close to ``width`` m (0 closes fully) with a grip force of ``force`` N
         (3-40 N, the RG2's range; None keeps the last, initially 40 N)."""

@@ -27,6 +27,8 @@ import py_trees
 import rerun as rr
 import rerun.blueprint as rrb
 
+from .tree import blackboard_value
+
 TRUTH, ESTIMATE = (60, 180, 75), (50, 120, 230)
 ARROW_COLOURS = {  # thesis Fig. 21: green with force feedback, red without
     "world/hand/v_ref": (60, 200, 60),
@@ -266,17 +268,16 @@ class Recorder:
             rec.log("world/truth/hinge", rr.Arrows3D(origins=[truth.hinge_point - [0, 0, 1.0]], vectors=[[0, 0, 2.0]], colors=[TRUTH]))
             rec.log("world/truth/handle", rr.Points3D.from_fields(radii=[0.015], colors=[TRUTH]), static=True)
         self._append("point", "world/truth/handle", truth.handle_point)
-        storage = py_trees.blackboard.Blackboard.storage
-        door = _find(storage, "door")
+        door = blackboard_value("door")
         if door is not None and hasattr(door, "center") and self._changed("door", door):
             rec.log(
                 "world/estimate/door",
                 rr.Arrows3D(origins=[door.center], vectors=[0.3 * np.asarray(door.normal)], colors=[ESTIMATE]),
             )
-        handle = _find(storage, "handle")
+        handle = blackboard_value("handle")
         if handle is not None and hasattr(handle, "grasp_point") and self._changed("handle", handle):
             rec.log("world/estimate/handle", rr.Points3D([handle.grasp_point], radii=[0.015], colors=[ESTIMATE]))
-        hinge_point = _find(storage, "hinge")
+        hinge_point = blackboard_value("hinge")
         for node in self._nodes:
             out = getattr(node, "control_output", None)
             if out is None or not self._changed(f"control/{node.name}", out):
@@ -313,13 +314,6 @@ class Recorder:
 
 
 _MISSING = object()
-
-
-def _find(storage: dict, name: str):
-    for key, value in storage.items():
-        if key.rsplit("/", 1)[-1] == name:
-            return value
-    return None
 
 
 def _entity(name: str) -> str:

@@ -19,7 +19,7 @@ import py_trees
 
 from .errors import DoraError, InvalidSpec
 from .navigation import clearance_map
-from .tree import DEFAULT_TREE, TICK_DT, TREES_DIR, load_tree, tick_until_done
+from .tree import DEFAULT_TREE, TICK_DT, TREES_DIR, blackboard_value, load_tree, tick_until_done
 
 RECORDINGS_DIR = TREES_DIR.parent / "recordings"
 DEFAULT_TIME_LIMIT = 240.0  # s of simulated time, unless the tree's SimTimeout says otherwise
@@ -152,15 +152,7 @@ def _outcome(tree, world, status, wall: float, record) -> dict:
     truth = world.truth.door()
     nodes = list(tree.root.iterate())
     reason = _reason(tree.root, status)
-    storage = py_trees.blackboard.Blackboard.storage
-
-    def find(name):
-        for key, value in storage.items():
-            if key.rsplit("/", 1)[-1] == name:
-                return value
-        return None
-
-    door, handle, hinge = find("door"), find("handle"), find("hinge")
+    door, handle, hinge = (blackboard_value(k) for k in ("door", "handle", "hinge"))
     hinge_point = None
     for n in nodes:
         out = getattr(n, "control_output", None)

@@ -52,6 +52,15 @@ class SimTimeout(PortsMixin, py_trees.decorators.Decorator):
         return self.decorated.status
 
 
+def blackboard_value(name: str):
+    """The value of the first blackboard key whose last path component is ``name``
+    (subtrees namespace their keys: ``/FirstAttempt/handle``), or None."""
+    for key, value in py_trees.blackboard.Blackboard.storage.items():
+        if key.rsplit("/", 1)[-1] == name:
+            return value
+    return None
+
+
 def node_registry() -> dict[str, type]:
     """Every node a dora-bt tree may name (the parser uses exactly this table)."""
     from . import behaviours

@@ -24,6 +24,19 @@ def facing_pose(point_world: np.ndarray, normal_world: np.ndarray, robot_xy: np.
     return float(xy[0]), float(xy[1]), float(np.arctan2(-n[1], -n[0]))
 
 
+def plan_base_path(robot, goal_xy) -> np.ndarray:
+    """A* path for the base from where it stands: ``base_radius + 5 cm`` of clearance on
+    the way, less at the start (a base parked close to a wall can still leave).
+    Raises PlanningError."""
+    return plan_path(
+        robot.static_map(),
+        robot.odometry().xy,
+        np.asarray(goal_xy[:2], dtype=float),
+        robot.dims.base_radius + 0.05,
+        start_radius=robot.dims.base_radius - 0.1,
+    )
+
+
 class TurnInPlace(RobotBehaviour):
     """Turn the base in place; SUCCESS when done.
 
@@ -102,10 +115,7 @@ class Navigate(RobotBehaviour):
         odom = self.robot.odometry()
         goal = self.goal_for(target, odom.xy)
         try:
-            path = plan_path(
-                self.robot.static_map(), odom.xy, np.array(goal[:2]), self.robot.dims.base_radius + 0.05,
-                start_radius=self.robot.dims.base_radius - 0.1,
-            )
+            path = plan_base_path(self.robot, goal)
         except PlanningError as exc:
             self._error = str(exc)
             self.event(f"navigation failed: {exc}")

@@ -9,9 +9,10 @@ import numpy as np
 from py_trees.ports import PortInformation
 
 from .. import perception
-from ..navigation import PathFollower, PlanningError, plan_path
+from ..navigation import PathFollower, PlanningError
 from ..skills.door_opening import DoorTarget
 from .base import RobotBehaviour, Status
+from .navigation import plan_base_path
 
 
 class _FrameCollector(RobotBehaviour):
@@ -121,10 +122,7 @@ class RemeasureIfAtEdge(_FrameCollector):
             goal = view.proposed_pose
             self.event(f"view not trusted ({', '.join(view.reasons)}): re-measuring from ({goal[0]:.2f}, {goal[1]:.2f}) m")
             try:
-                path = plan_path(
-                    self.robot.static_map(), odom.xy, np.array(goal[:2]), self.robot.dims.base_radius + 0.05,
-                    start_radius=self.robot.dims.base_radius - 0.1,
-                )
+                path = plan_base_path(self.robot, goal)
             except PlanningError as exc:
                 self.feedback_message = f"viewpoint unreachable: {exc}"
                 return Status.FAILURE

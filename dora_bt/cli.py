@@ -1,7 +1,7 @@
-"""``dora-bt``: run a mission tree, render a scene, print benchmarks or the node model.
+"""``dora-bt``: run a mission tree, check a tree, render a scene, print benchmarks or the node model.
 
 Thin on purpose: parse, call, print. Any :class:`dora_bt.errors.DoraError` becomes one
-line on stderr and exit code 2; argparse's own errors exit 2 too.
+line on stderr and exit code 2; so does a bad command line.
 """
 
 from __future__ import annotations
@@ -43,27 +43,73 @@ def cmd_bench(args) -> int:
     return bench.main(args)
 
 
+def _user_nodes(args):
+    from .bt import load_node_modules
+
+    return load_node_modules(getattr(args, "nodes", None))
+
+
 def cmd_run(args) -> int:
     from .runner import run_cli
 
-    return run_cli(args, door=_door_spec(args))
+    door = _door_spec(args)
+    nodes, _origins = _user_nodes(args)
+    return run_cli(args, door=door, nodes=nodes)
 
 
 def cmd_nodes(args) -> int:
     from .tree import groot_nodes_model
 
-    print(groot_nodes_model())
+    nodes, origins = _user_nodes(args)
+    print(groot_nodes_model(nodes, origins, include_builtin=args.builtin))
     return 0
 
 
+def cmd_check(args) -> int:
+    from .tree import check_tree
+
+    nodes, origins = _user_nodes(args)
+    problems = check_tree(args.tree, nodes, origins)
+    for problem in problems:
+        print(problem)
+    errors = sum(p.severity == "error" for p in problems)
+    warnings = len(problems) - errors
+    if not problems:
+        print(f"{args.tree}: no problems")
+    else:
+        print(f"{args.tree}: {errors} error(s), {warnings} warning(s)", file=sys.stderr)
+    return 2 if errors else 0
+
+
+def seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a seed: give an integer >= 0")
+    return value
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, with its errors on one line (``dora-bt: error: ...``) and exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"dora-bt: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="dora-bt", description=__doc__.splitlines()[0])
+    p = OneLineParser(prog="dora-bt", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
 
     def scene_args(sp, default="workshop"):
         sp.add_argument("--scene", default=default, help="workshop | door-detect | door-opening | random")
         sp.add_argument("--door", action="append", metavar="KEY=VALUE", help="override a DoorSpec field (repeatable)")
-        sp.add_argument("--seed", type=int, default=None, help="seed for the random scene and sensor noise")
+        sp.add_argument("--seed", type=seed, default=None, help="seed (an integer >= 0) for the random scene and sensor noise")
+
+    def nodes_arg(sp):
+        sp.add_argument("--nodes", action="append", metavar="FILE.py|package.module",
+                        help="register the behaviours a Python module defines (repeatable)")
 
     run = sub.add_parser("run", help="run a behaviour tree until SUCCESS, FAILURE or its time limit")
     run.add_argument("tree", nargs="?", default=None, help="BehaviorTree.CPP v4 XML (default trees/open_door.xml)")
@@ -75,7 +121,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", action="store_true", help="print one JSON object with the outcome")
     run.add_argument("--time-limit", type=float, default=None, help="simulated seconds (default: 240)")
     run.add_argument("--snapshot", default=None, metavar="PNG", help="write overview pictures of the start, grasp and end")
+    nodes_arg(run)
     run.set_defaults(func=cmd_run)
+
+    ck = sub.add_parser("check", help="check a tree without simulating: file:line: problems; exit 2 on an error")
+    ck.add_argument("tree", help="BehaviorTree.CPP v4 XML")
+    nodes_arg(ck)
+    ck.set_defaults(func=cmd_check)
 
     sc = sub.add_parser("scene", help="render a scene: overview and wrist camera side by side")
     scene_args(sc)
@@ -92,7 +144,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--first-seed", type=int, default=0, help="doors: the first seed")
     b.set_defaults(func=cmd_bench)
 
-    n = sub.add_parser("nodes", help="print the Groot2 TreeNodesModel of dora-bt's behaviours")
+    n = sub.add_parser("nodes", help="print the Groot2 TreeNodesModel of dora-bt's (and --nodes) behaviours")
+    nodes_arg(n)
+    n.add_argument("--builtin", action="store_true", help="include BehaviorTree.CPP's built-in nodes")
     n.set_defaults(func=cmd_nodes)
     return p
 

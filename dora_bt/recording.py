@@ -42,6 +42,7 @@ STATUS_COLOURS = {
     "RUNNING": (230, 180, 30),
     "SUCCESS": (60, 180, 75),
     "FAILURE": (220, 50, 50),
+    "SKIPPED": (110, 130, 200),
 }
 
 
@@ -197,8 +198,8 @@ class Recorder:
         nodes = self._nodes
         if self.tick == 0:
             self._node_ids = [str(n.id) for n in nodes]
-            self._node_labels = [n.name.rsplit(".", 1)[-1] for n in nodes]
-            self._node_entities = [f"tree/state/{_entity(n.name)}" for n in nodes]
+            self._node_labels = [n.name for n in nodes]
+            self._node_entities = [f"tree/state/{_entity(getattr(n, 'bt_path', n.name))}" for n in nodes]
             self._node_status = [None] * len(nodes)
             edges = [(str(n.parent.id), str(n.id)) for n in nodes if n.parent is not None]
             rec.log("tree/graph", rr.GraphEdges(edges, graph_type="directed"), static=True)
@@ -207,7 +208,11 @@ class Recorder:
             )
             for entity in self._node_entities:
                 rec.log(entity, lanes, static=True)
-        status = [n.status.name for n in nodes]
+        # A node's lane shows what it last returned (BehaviorTree.CPP resets a completed
+        # child to idle within the same tick, often before anyone could see it), idle
+        # once halted, or its status if it never ran.
+        status = [getattr(n, "bt_last", (n.status,))[0].name for n in nodes]
+        status = [s if s in STATUS_COLOURS else "INVALID" for s in status]
         if status != self._node_status:
             rec.log(
                 "tree/graph",
@@ -221,7 +226,7 @@ class Recorder:
             events = getattr(n, "events", None)
             if events:
                 for text in events:
-                    rec.log("events", rr.TextLog(f"[{n.name}] {text}", level="INFO"))
+                    rec.log("events", rr.TextLog(f"[{getattr(n, 'bt_path', n.name)}] {text}", level="INFO"))
                 events.clear()
 
     def _log_blackboard(self) -> None:

@@ -22,7 +22,9 @@ from .navigation import clearance_map
 from .tree import DEFAULT_TREE, TICK_DT, TREES_DIR, blackboard_value, load_tree, tick_until_done
 
 RECORDINGS_DIR = TREES_DIR.parent / "recordings"
-DEFAULT_TIME_LIMIT = 240.0  # s of simulated time, unless the tree's SimTimeout says otherwise
+DEFAULT_TIME_LIMIT = 240.0  # s of simulated time (--time-limit); the tree's own Timeout may end it sooner
+OPENED_DEG = 90.0  # a door counts as opened once its true angle reached this
+FALLBACKS = ("Fallback", "ReactiveFallback", "AsyncFallback")
 
 
 @dataclass(frozen=True)
@@ -79,15 +81,23 @@ def run_mission(
     time_limit: float | None = None,
     progress: bool = False,
     snapshot: str | Path | None = None,
+    nodes: dict | None = None,
+    warn=None,
 ) -> dict:
     """Run a tree to SUCCESS, FAILURE or its time limit; return the outcome as a dict.
 
+    The tree is loaded and checked first (``nodes``: users' behaviours by XML ID), before
+    any world is built or file written; ``warn`` gets each warning line.
     ``snapshot``: a PNG to write with overview pictures of the start, the grasp and the end."""
     from .recording import Recorder
     from .world import World, build_scene
 
     tree_path = Path(tree_path) if tree_path is not None else DEFAULT_TREE
-    root = load_tree(tree_path)
+    py_trees.blackboard.Blackboard.storage.clear()
+    root = load_tree(tree_path, nodes=nodes)
+    for problem in getattr(root, "warnings", ()):
+        if warn is not None:
+            warn(str(problem))
     scene_obj = build_scene(scene, door=door, seed=seed)
     world = World(scene_obj, seed=seed or 0)
     pose = start_pose(world, start)
@@ -98,7 +108,6 @@ def run_mission(
     if not inside or clearance[i, j] < world.robot.dims.base_width / 2:
         raise DoraError(f"start ({pose[0]:.2f}, {pose[1]:.2f}) m puts the base inside an obstacle")
     world.reset(base_pose=pose)
-    py_trees.blackboard.Blackboard.storage.clear()
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup(robot=world.robot)
     limit = time_limit or DEFAULT_TIME_LIMIT
@@ -130,8 +139,7 @@ def run_mission(
     try:
         status = tick_until_done(tree, world.robot, limit, post_tick=handlers, tick_dt=TICK_DT)
         wall = time.perf_counter() - wall0
-        outcome = _outcome(tree, world, status, wall, record)
-        outcome["max_door_angle_deg"] = float(np.rad2deg(peak_angle.value))
+        outcome = _outcome(tree, world, status, wall, record, limit, float(np.rad2deg(peak_angle.value)))
         if snapshots is not None:
             snapshots.write(snapshot, outcome)
         if recorder is not None:
@@ -148,10 +156,20 @@ def run_mission(
     return outcome
 
 
-def _outcome(tree, world, status, wall: float, record) -> dict:
+def _outcome(tree, world, status, wall: float, record, limit: float, max_angle_deg: float) -> dict:
+    """The tree's status and why, beside the door's truth (scoring only)."""
     truth = world.truth.door()
     nodes = list(tree.root.iterate())
-    reason = _reason(tree.root, status)
+    result = getattr(tree.root, "bt_result", status)
+    if status == py_trees.common.Status.RUNNING:
+        status_name, failed, reason = "TIME_LIMIT", None, f"time limit of {limit:g} s reached (--time-limit)"
+    else:
+        status_name = result.name
+        failed, reason = failure_reason(tree.root)
+    opened = max_angle_deg >= OPENED_DEG
+    if status_name == "SUCCESS":
+        reason = (f"tree succeeded; the door opened to {max_angle_deg:.0f} deg" if opened
+                  else f"tree succeeded, but the door was not opened (it reached {max_angle_deg:.1f} deg)")
     door, handle, hinge = (blackboard_value(k) for k in ("door", "handle", "hinge"))
     hinge_point = None
     for n in nodes:
@@ -170,9 +188,12 @@ def _outcome(tree, world, status, wall: float, record) -> dict:
     peak = [getattr(n, "peak_force_n", None) for n in nodes]
     peak = [p for p in peak if p is not None]
     return {
-        "status": status.name,
+        "status": status_name,
         "reason": reason,
+        "failed_node": failed,
+        "door_opened": opened,
         "door_angle_deg": float(np.rad2deg(truth.angle)),
+        "max_door_angle_deg": max_angle_deg,
         "sim_time_s": round(world.time, 3),
         "wall_time_s": round(wall, 3),
         "ticks": int(tree.count),
@@ -184,22 +205,29 @@ def _outcome(tree, world, status, wall: float, record) -> dict:
     }
 
 
-def _reason(root, status) -> str:
-    """Why the tree ended: the first failed node in tree order (its root cause: in a
-    Fallback the first child's failure, not the recovery's), leaves before composites."""
-    if status == py_trees.common.Status.SUCCESS:
-        return "door open"
-    if status == py_trees.common.Status.RUNNING:
-        return "time limit reached"
-    timed = [n for n in root.iterate() if getattr(n, "timed_out", False)]
-    if timed:
-        return timed[0].feedback_message
-    failed = [n for n in root.iterate() if n.status == py_trees.common.Status.FAILURE]
-    for group in ([n for n in failed if not n.children], failed):
-        for n in group:
-            if n.feedback_message:
-                return f"{n.name.rsplit('.', 1)[-1]}: {n.feedback_message}"
-    return f"{failed[0].name.rsplit('.', 1)[-1]} failed" if failed else "tree failed"
+def failure_reason(root) -> tuple[str | None, str]:
+    """``(node path, reason)`` of a failed tree: follow the failure down from the root to
+    the node that caused it (in a Fallback the first child's failure, which the recovery
+    answered; elsewhere the child that failed last), and give its last feedback."""
+    chain = []
+    node = root
+    while True:
+        failed = [c for c in node.children if getattr(c, "bt_last", (None, 0))[0] is py_trees.common.Status.FAILURE]
+        if not failed:
+            break
+        if getattr(node, "bt_id", "") in FALLBACKS:
+            node = failed[0]
+        else:
+            node = max(failed, key=lambda c: c.bt_last[1])
+        chain.append(node)
+    if not chain:
+        return None, "tree failed"
+    culprit = chain[-1]
+    path = getattr(culprit, "bt_path", culprit.name)
+    for node in reversed(chain):
+        if node.feedback_message:
+            return path, f"{path}: {node.feedback_message}"
+    return path, f"{path} failed"
 
 
 class PeakDoorAngle:
@@ -261,7 +289,7 @@ class Progress:
         self.stream.flush()
 
 
-def run_cli(args, door) -> int:
+def run_cli(args, door, nodes=None) -> int:
     start = Start.parse(args.start)
     if args.tree is not None and not Path(args.tree).is_file():
         raise DoraError(f"tree file {args.tree} not found")
@@ -283,6 +311,8 @@ def run_cli(args, door) -> int:
         time_limit=args.time_limit,
         progress=sys.stderr.isatty() and not args.json,
         snapshot=args.snapshot,
+        nodes=nodes,
+        warn=lambda line: print(f"dora-bt: {line}", file=sys.stderr),
     )
     if sys.stderr.isatty() and not args.json:
         sys.stderr.write("\n")

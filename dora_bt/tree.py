@@ -1,121 +1,128 @@
-"""Trees from BehaviorTree.CPP v4 XML (``trees/*.xml``) and the tick loop.
+"""dora-bt's trees: the tree language (:mod:`dora_bt.bt`) with dora-bt's behaviours, and the tick loop.
 
-One tick is a fixed slice of simulated time (``TICK_DT``): the loop ticks the tree,
-then lets the robot advance by that slice, then calls the post-tick handlers (the
-Rerun recorder is one).
+``load_tree(path, nodes=None)`` loads a BehaviorTree.CPP v4 file with BehaviorTree.CPP's
+built-in nodes, dora-bt's behaviours (:mod:`dora_bt.behaviours`, imported only when a
+tree names one) and ``nodes`` (XML ID -> behaviour class, e.g. from a user's module).
+
+One tick is a fixed slice of simulated time (``TICK_DT``): the loop ticks the tree
+(one BehaviorTree.CPP ``tickOnce``), then lets the robot advance by that slice, then
+calls the post-tick handlers (the Rerun recorder is one).
 """
 
 from __future__ import annotations
 
+import importlib
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import py_trees
-from py_trees.parsers.behaviour_tree_xml import XMLParserError, parse_behaviour_tree_xml
-from py_trees.ports import PortInformation, PortsMixin
 
-from .errors import TreeError
+from .bt import Registry, TreeProblems, TreeRoot, check_tree as _check_tree, load_tree as _load_tree
+from .bt.ports import INOUT, INPUT, OUTPUT, type_name
 from .interface import Robot
 
 TREES_DIR = Path(__file__).resolve().parent.parent / "trees"
 DEFAULT_TREE = TREES_DIR / "open_door.xml"
 TICK_DT = 0.05  # s of simulated time per tick
 
+__all__ = ["DEFAULT_TREE", "TICK_DT", "TREES_DIR", "TreeProblems", "blackboard_value", "check_tree",
+           "dora_nodes", "groot_nodes_model", "load_tree", "registry", "tick_until_done"]
 
-class SimTimeout(PortsMixin, py_trees.decorators.Decorator):
-    """Fail the child once ``seconds`` of *robot* time have passed since it started
-    (py_trees' own Timeout uses the wall clock, which a faster-than-real-time simulation outruns)."""
 
-    INPUT_PORTS: dict[str, PortInformation] = {}
-    OUTPUT_PORTS: dict[str, PortInformation] = {}
+def dora_node_names() -> tuple[str, ...]:
+    """The IDs of dora-bt's own behaviours (without importing them)."""
+    from .behaviours.names import NODES
 
-    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, seconds: float = 300.0, **kwargs: Any):
-        super().__init__(name=name, child=child)
-        self.seconds = float(seconds)
-        self.robot: Robot | None = None
-        self._t0 = 0.0
-        self.timed_out = False
+    return NODES
 
-    def setup(self, **kwargs: Any) -> None:
-        self.robot = kwargs["robot"]
 
-    def initialise(self) -> None:
-        self._t0 = self.robot.time
-        self.timed_out = False
+def dora_nodes() -> dict[str, type]:
+    """dora-bt's own behaviours by XML ID (imports perception, skills and control)."""
+    behaviours = importlib.import_module("dora_bt.behaviours")
+    return {name: getattr(behaviours, name) for name in dora_node_names()}
 
-    def update(self) -> py_trees.common.Status:
-        if self.robot.time - self._t0 > self.seconds:
-            self.timed_out = True
-            self.feedback_message = f"time limit of {self.seconds:.0f} s reached"
-            return py_trees.common.Status.FAILURE
-        return self.decorated.status
+
+class _DoraRegistry(Registry):
+    """The built-ins and ``nodes``, plus dora-bt's behaviours looked up when first named."""
+
+    def get(self, name: str):
+        model = super().get(name)
+        if model is None and name in dora_node_names():
+            self.add(name, dora_nodes()[name], "dora_bt.behaviours")
+            model = super().get(name)
+        return model
+
+    def __contains__(self, name: str) -> bool:
+        return super().__contains__(name) or name in dora_node_names()
+
+    def ids(self) -> list[str]:
+        return sorted(set(super().ids()) | set(dora_node_names()))
+
+
+def registry(nodes: Mapping[str, type] | None = None, origins: Mapping[str, str] | None = None) -> Registry:
+    """The node registry of a dora-bt tree: built-ins, dora-bt's behaviours, ``nodes``."""
+    clash = set(nodes or {}) & set(dora_node_names())
+    if clash:
+        from .bt import NodeModuleError
+
+        name = sorted(clash)[0]
+        raise NodeModuleError(f"node {name!r} ({(origins or {}).get(name, 'nodes')}) takes the name of a dora-bt behaviour")
+    return _DoraRegistry(nodes, origins)
+
+
+def load_tree(path: str | Path | None = None, nodes: Mapping[str, type] | None = None,
+              clock: Callable[[], float] | None = None) -> TreeRoot:
+    """A BehaviorTree.CPP v4 tree (file or XML text; default ``trees/open_door.xml``) as a
+    py_trees root. Raises :class:`dora_bt.bt.TreeProblems` (``file:line: message``)."""
+    return _load_tree(DEFAULT_TREE if path is None else path, registry=registry(nodes), clock=clock)
+
+
+def check_tree(path: str | Path, nodes: Mapping[str, type] | None = None, origins: Mapping[str, str] | None = None):
+    """Every problem of a tree file (:class:`dora_bt.bt.Problem`), errors first."""
+    return _check_tree(path, registry=registry(nodes, origins))
 
 
 def blackboard_value(name: str):
     """The value of the first blackboard key whose last path component is ``name``
     (subtrees namespace their keys: ``/FirstAttempt/handle``), or None."""
     for key, value in py_trees.blackboard.Blackboard.storage.items():
-        if key.rsplit("/", 1)[-1] == name:
+        if key.rsplit("/", 1)[-1] == name and not key.startswith("/__literals__/"):
             return value
     return None
 
 
-def node_registry() -> dict[str, type]:
-    """Every node a dora-bt tree may name (the parser uses exactly this table)."""
-    from . import behaviours
-
-    return {name: getattr(behaviours, name) for name in behaviours.NODES} | {"SimTimeout": SimTimeout}
-
-
-def load_tree(path: str | Path | None = None) -> py_trees.behaviour.Behaviour:
-    """Parse a BehaviorTree.CPP v4 XML file into a py_trees root; raise TreeError on any fault."""
-    path = Path(path) if path is not None else DEFAULT_TREE
-    if not path.is_file():
-        raise TreeError(path, "no such file")
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise TreeError(path, f"malformed XML ({exc})") from None
-    if root.tag != "root" or root.get("BTCPP_format") != "4":
-        raise TreeError(path, 'expected <root BTCPP_format="4">')
-    registry = node_registry()
-    known = registry.keys() | {"Sequence", "Fallback", "Selector", "Parallel", "BehaviorTree", "SubTree", "root"}
-    known |= {"Retry", "Inverter", "Repeat", "Timeout", "TreeNodesModel"}
-    for elem in root.iter():
-        if elem.tag not in known and not _inside_model(root, elem):
-            raise TreeError(path, f"unknown node <{elem.tag}> (dora-bt nodes lists the known ones)")
-    try:
-        return parse_behaviour_tree_xml(str(path), node_registry=registry)
-    except (XMLParserError, ValueError, TypeError, KeyError, NotImplementedError, AssertionError) as exc:
-        raise TreeError(path, str(exc).splitlines()[0]) from None
+def _default_text(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return ";".join(_default_text(v) for v in value)
+    if isinstance(value, py_trees.common.Status):
+        return "IDLE" if value is py_trees.common.Status.INVALID else value.name
+    return str(value)
 
 
-def _inside_model(root: ET.Element, elem: ET.Element) -> bool:
-    for model in root.iter("TreeNodesModel"):
-        if elem in list(model.iter()):
-            return True
-    return False
-
-
-def groot_nodes_model() -> str:
-    """A Groot2 ``<TreeNodesModel>`` from the behaviours' ports and constructor parameters."""
-    import inspect
-
+def groot_nodes_model(nodes: Mapping[str, type] | None = None, origins: Mapping[str, str] | None = None,
+                      include_builtin: bool = False) -> str:
+    """Groot2's ``<TreeNodesModel>`` of dora-bt's behaviours and ``nodes`` (the built-ins too
+    with ``include_builtin``), with each port's direction, type, default and description,
+    as BehaviorTree.CPP's ``writeTreeNodesModelXML`` writes it."""
+    reg = registry(nodes, origins)
+    for name in dora_node_names():
+        reg.get(name)
     root = ET.Element("root", BTCPP_format="4")
     model = ET.SubElement(root, "TreeNodesModel")
-    for name, cls in sorted(node_registry().items()):
-        kind = "Decorator" if issubclass(cls, py_trees.decorators.Decorator) else "Action"
-        node = ET.SubElement(model, kind, ID=name)
-        for port, info in cls.input_ports().items():
-            ET.SubElement(node, "input_port", name=port).text = info.description
-        for port, info in cls.output_ports().items():
-            ET.SubElement(node, "output_port", name=port).text = info.description
-        for pname, param in inspect.signature(cls.__init__).parameters.items():
-            if pname in ("self", "name", "child", "kwargs") or param.kind is param.VAR_KEYWORD:
-                continue
-            default = "" if param.default is inspect.Parameter.empty else str(param.default)
-            ET.SubElement(node, "input_port", name=pname, default=default)
+    for name in reg.ids():
+        node = reg.get(name)
+        if node.builtin and not include_builtin:
+            continue
+        element = ET.SubElement(model, node.kind, ID=name)
+        for port, spec in node.ports.items():
+            tag = {INPUT: "input_port", OUTPUT: "output_port", INOUT: "inout_port"}[spec.direction]
+            attrs = {"name": port, "type": type_name(spec.type)}
+            if spec.default is not None:
+                attrs["default"] = _default_text(spec.default)
+            ET.SubElement(element, tag, attrs).text = spec.description or None
     ET.indent(root)
     return ET.tostring(root, encoding="unicode")
 
@@ -128,7 +135,7 @@ def tick_until_done(
     tick_dt: float = TICK_DT,
 ) -> py_trees.common.Status:
     """Tick ``tree`` every ``tick_dt`` s of robot time until it leaves RUNNING or
-    ``time_limit`` s pass (the root is then preempted and the robot stopped).
+    ``time_limit`` s pass (the tree is then halted and the robot stopped).
     Returns the root's last status: RUNNING means the time limit was reached."""
     t_end = robot.time + time_limit
     status = py_trees.common.Status.RUNNING
@@ -140,7 +147,7 @@ def tick_until_done(
         if status != py_trees.common.Status.RUNNING:
             break
         if robot.time >= t_end:
-            tree.root.stop(py_trees.common.Status.INVALID)  # preempt whatever runs: it stops its motion
+            tree.root.stop(py_trees.common.Status.INVALID)  # halt whatever runs: it stops its motion
             break
         robot.step(tick_dt)
     robot.stop()

@@ -54,7 +54,7 @@ def test_detect_door_fails_facing_a_wall(world, tmp_path):
     world.reset(base_pose=(0.0, 0.0, 0.0))  # facing the east wall
     tree = tree_from(tmp_path, '<DetectDoor name="D" frames="3" door="{door}"/>')
     assert run(tree, world, 2.0) == Status.FAILURE
-    assert "no door" in tree.root.feedback_message
+    assert "no door" in tree.root.decorated.feedback_message
 
 
 def test_navigate_reaches_its_goal(world, tmp_path):
@@ -97,7 +97,7 @@ def test_grasp_reports_a_miss(tmp_path):
     tree = tree_from(tmp_path, '<Grasp name="G" target="{target}"/>')
     py_trees.blackboard.Blackboard.set("/target", target)
     assert run(tree, world, 15.0) == Status.FAILURE
-    assert "miss" in tree.root.feedback_message
+    assert "miss" in tree.root.decorated.feedback_message
     world.step(1.0)
     assert world.robot.gripper_width() > 0.05  # it let go (opened) again
     world.close()

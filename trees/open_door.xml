@@ -1,10 +1,12 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- dora-bt: find a door, drive to it, grasp the lever, unlatch and open it.
-     BehaviorTree.CPP v4; node parameters are attributes, {keys} are blackboard entries.
-     `dora-bt nodes` prints the TreeNodesModel for Groot2. -->
+     BehaviorTree.CPP v4: BehaviorTree.CPP's own nodes (Timeout, Sequence, Fallback,
+     RetryUntilSuccessful, Inverter, SubTree) and dora-bt's; attributes are ports, literals
+     or {keys} of the blackboard. Timeout counts the robot's (simulated) time.
+     `dora-bt nodes` prints the TreeNodesModel for Groot2; `dora-bt check` validates. -->
 <root BTCPP_format="4" main_tree_to_execute="OpenDoor">
   <BehaviorTree ID="OpenDoor">
-    <SimTimeout name="MissionTimeLimit" seconds="240">
+    <Timeout name="MissionTimeLimit" msec="240000">
       <Sequence name="Mission">
         <!-- Search: look; if no door is seen, turn left and right, ever wider, and look
              again; after a full circle, back up a metre (too close to a wall to see a
@@ -30,20 +32,20 @@
         </Fallback>
         <Release name="ReleaseHandle" backoff="0.15"/>
       </Sequence>
-    </SimTimeout>
+    </Timeout>
   </BehaviorTree>
 
   <!-- Turn in 23 degree steps, left and right ever wider (a door seen at most 12 degrees
        off a view's centre fits in the 55 degree field of view), up to a full circle. -->
   <BehaviorTree ID="SearchByTurning">
-    <Retry name="SearchSweep" num_failures="16">
+    <RetryUntilSuccessful name="SearchSweep" num_attempts="16">
       <Fallback name="LookOrTurn">
         <DetectDoor name="DetectDoor" frames="3" door="{door}"/>
         <Inverter name="TurnThenLookAgain">
           <TurnInPlace name="SearchTurn" angle="0.4" sweep="true" origin="{origin}"/>
         </Inverter>
       </Fallback>
-    </Retry>
+    </RetryUntilSuccessful>
   </BehaviorTree>
 
   <!-- Re-detect from close up, stand off in front of the handle, grasp (retry a miss),
@@ -52,9 +54,9 @@
     <Sequence name="GraspAndOpenSteps">
       <DetectHandle name="DetectHandle" frames="3" door="{door}" handle="{handle}" hinge="{hinge}" target="{target}"/>
       <NavigateToHandle name="ApproachHandle" target="{target}"/>
-      <Retry name="RetryGrasp" num_failures="2">
+      <RetryUntilSuccessful name="RetryGrasp" num_attempts="2">
         <Grasp name="Grasp" target="{target}"/>
-      </Retry>
+      </RetryUntilSuccessful>
       <Unlatch name="Unlatch" target="{target}"/>
       <AdaptiveOpen name="AdaptiveOpen" target="{target}" fault="{fault}" force_limit="80"/>
     </Sequence>

@@ -1,5 +1,7 @@
 """py_trees behaviours with ports, the nodes a dora-bt tree may name."""
 
+from .base import RobotBehaviour as RobotBehaviour
+from .base import parameter as parameter
 from .manipulation import AdaptiveOpen as AdaptiveOpen
 from .manipulation import FaultIs as FaultIs
 from .manipulation import Grasp as Grasp
@@ -12,18 +14,4 @@ from .navigation import TurnInPlace as TurnInPlace
 from .perception import DetectDoor as DetectDoor
 from .perception import DetectHandle as DetectHandle
 from .perception import RemeasureIfAtEdge as RemeasureIfAtEdge
-
-NODES = (
-    "DetectDoor",
-    "RemeasureIfAtEdge",
-    "Navigate",
-    "NavigateToHandle",
-    "TurnInPlace",
-    "BackUp",
-    "DetectHandle",
-    "Grasp",
-    "Unlatch",
-    "AdaptiveOpen",
-    "Release",
-    "FaultIs",
-)
+from .names import NODES as NODES

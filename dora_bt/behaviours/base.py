@@ -1,8 +1,13 @@
 """What every dora-bt behaviour shares: the robot comes in through ``setup(robot=...)``.
 
 The lifecycle follows py_trees_ros's action clients: ``setup`` takes resources,
-``initialise`` starts the motion, ``update`` only polls and sets ``feedback_message``,
-``terminate`` stops the motion when a parent preempts (RUNNING -> INVALID).
+``initialise`` starts the motion (and reads the ports), ``update`` only polls and sets
+``feedback_message``, ``terminate`` stops the motion when a parent preempts
+(RUNNING -> INVALID, BehaviorTree.CPP's halt).
+
+Settings are input ports with defaults (:func:`parameter`), as in BehaviorTree.CPP: an
+XML attribute sets them with a literal (``distance="2.5"``) or a blackboard entry
+(``distance="{standoff}"``).
 """
 
 from __future__ import annotations
@@ -10,10 +15,16 @@ from __future__ import annotations
 from typing import Any
 
 import py_trees
-from py_trees.ports import BehaviourWithPorts, NoDataAvailable
+from py_trees.ports import BehaviourWithPorts, NoDataAvailable, PortInformation
 
+from ..bt.ports import PortValueError, convert_from_string
 from ..errors import DoraError
 from ..interface import Robot
+
+
+def parameter(data_type: type, default: Any, description: str) -> PortInformation:
+    """An input port with a default: a setting of the behaviour (say the unit in ``description``)."""
+    return PortInformation(data_type=data_type, default_value=default, required=False, description=description)
 
 
 class RobotBehaviour(BehaviourWithPorts):
@@ -36,6 +47,24 @@ class RobotBehaviour(BehaviourWithPorts):
     def event(self, text: str) -> None:
         self.events.append(text)
         self.feedback_message = text
+
+    def get_input(self, port_name: str, default: Any = None) -> Any:
+        """py_trees' ``get_input``, converting as BehaviorTree.CPP's ``getInput`` does: a
+        string entry (a SubTree's literal, a script's) by the port's type, an int for a
+        float port."""
+        try:
+            return super().get_input(port_name, default)
+        except TypeError:
+            value = self.blackboard_client.get(port_name)
+            data_type = self.input_ports()[port_name].data_type
+            if data_type is float and isinstance(value, int) and not isinstance(value, bool):
+                return float(value)
+            if isinstance(value, str):
+                try:
+                    return convert_from_string(value, data_type, f"{self.name}: port {port_name!r}:")
+                except PortValueError:
+                    pass
+            raise
 
     def input_or_none(self, port: str):
         """Input value, or None when the key holds no data yet."""

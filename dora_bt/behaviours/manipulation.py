@@ -11,7 +11,7 @@ from py_trees.ports import PortInformation
 
 from ..control import AdaptiveConfig
 from ..skills import door_opening as skills
-from .base import RobotBehaviour, Status
+from .base import RobotBehaviour, Status, parameter
 
 
 class SkillChain(RobotBehaviour):
@@ -75,17 +75,13 @@ class Grasp(SkillChain):
     """Pre-grasp in front of the lever bar, move in, close; FAILURE on a miss (the fingers
     close on nothing), after opening the gripper and backing off."""
 
-    INPUT_PORTS = _TARGET
+    INPUT_PORTS = {**_TARGET, "pregrasp_distance": parameter(float, 0.15, "pre-grasp stand-off in front of the bar (m)")}
     OUTPUT_PORTS: dict = {}
-
-    def __init__(self, name: str, pregrasp_distance: float = 0.15, **kwargs):
-        super().__init__(name=name, **kwargs)
-        self.pregrasp_distance = float(pregrasp_distance)
 
     def make_skills(self):
         target = self.get_input("target")
         return [
-            skills.ApproachPreGrasp(target, distance=self.pregrasp_distance),
+            skills.ApproachPreGrasp(target, distance=float(self.get_input("pregrasp_distance"))),
             skills.MoveIn(target),
             skills.Grasp(),
         ]
@@ -100,43 +96,38 @@ class Grasp(SkillChain):
 class Unlatch(SkillChain):
     """Press the lever down along its arc (the gripper rolls with it) past the latch."""
 
-    INPUT_PORTS = _TARGET
+    INPUT_PORTS = {**_TARGET, "angle": parameter(float, 0.5, "how far to press the lever down (rad)")}
     OUTPUT_PORTS: dict = {}
 
-    def __init__(self, name: str, angle: float = 0.5, **kwargs):
-        super().__init__(name=name, **kwargs)
-        self.angle = float(angle)
-
     def make_skills(self):
-        return [skills.Unlatch(self.get_input("target"), angle=self.angle)]
+        return [skills.Unlatch(self.get_input("target"), angle=float(self.get_input("angle")))]
 
 
 class AdaptiveOpen(SkillChain):
     """Open along the adaptive arc (whole-body, 100 Hz) to ``target_angle_deg``; on the
     force limit or a lost grasp it lets go, backs off and fails, writing ``fault``."""
 
-    INPUT_PORTS = _TARGET
+    INPUT_PORTS = {
+        **_TARGET,
+        "force_limit": parameter(float, 80.0, "let go and fail above this hand force (N)"),
+        "target_angle_deg": parameter(float, 90.0, "open to this door angle (deg)"),
+        "force_feedback": parameter(bool, True, "adapt the hinge estimate from the measured force (Karayiannidis et al.)"),
+    }
     OUTPUT_PORTS = {"fault": PortInformation(data_type=str, required=False, description="'' or the fault kind")}
 
-    def __init__(
-        self, name: str, force_limit: float = 80.0, target_angle_deg: float = 90.0, force_feedback: bool = True, **kwargs
-    ):
+    def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
-        self.force_limit = float(force_limit)
-        self.target_angle = np.deg2rad(float(target_angle_deg))
-        self.force_feedback = force_feedback if isinstance(force_feedback, bool) else str(force_feedback).lower() == "true"
+        self.force_limit = 80.0
         self.control_output = None  # the last ControlOutput, for the recorder
         self.last_wrench_world = None
         self.peak_force_n: float | None = None
 
     def make_skills(self):
         self.peak_force_n, self._forces_seen = 0.0, 0
-        config = AdaptiveConfig(force_feedback=self.force_feedback)
-        return [
-            skills.AdaptiveOpen(
-                self.get_input("target"), config=config, force_limit=self.force_limit, target_angle=self.target_angle
-            )
-        ]
+        self.force_limit = float(self.get_input("force_limit"))
+        config = AdaptiveConfig(force_feedback=bool(self.get_input("force_feedback")))
+        target_angle = np.deg2rad(float(self.get_input("target_angle_deg")))
+        return [skills.AdaptiveOpen(self.get_input("target"), config=config, force_limit=self.force_limit, target_angle=target_angle)]
 
     def on_poll(self, skill, result) -> None:
         self.control_output = skill.last_output
@@ -154,28 +145,24 @@ class AdaptiveOpen(SkillChain):
 class Release(SkillChain):
     """Open the fingers, back off along the approach axis, return the arm home."""
 
-    INPUT_PORTS: dict = {}
+    INPUT_PORTS = {"backoff": parameter(float, 0.15, "back off along the approach axis (m)")}
     OUTPUT_PORTS: dict = {}
 
-    def __init__(self, name: str, backoff: float = 0.15, **kwargs):
-        super().__init__(name=name, **kwargs)
-        self.backoff = float(backoff)
-
     def make_skills(self):
-        return [skills.Release(backoff=self.backoff)]
+        return [skills.Release(backoff=float(self.get_input("backoff")))]
 
 
 class FaultIs(RobotBehaviour):
     """Condition: SUCCESS when the ``fault`` key holds ``kind`` (e.g. lost_grasp)."""
 
-    INPUT_PORTS = {"fault": PortInformation(data_type=str, description="fault written by AdaptiveOpen")}
+    NODE_TYPE = "Condition"
+    INPUT_PORTS = {
+        "fault": PortInformation(data_type=str, description="fault written by AdaptiveOpen"),
+        "kind": parameter(str, "lost_grasp", "the fault kind to test for"),
+    }
     OUTPUT_PORTS: dict = {}
-
-    def __init__(self, name: str, kind: str = "lost_grasp", **kwargs):
-        super().__init__(name=name, **kwargs)
-        self.kind = kind
 
     def update(self) -> Status:
         fault = self.input_or_none("fault")
         self.feedback_message = f"fault is {fault!r}"
-        return Status.SUCCESS if fault == self.kind else Status.FAILURE
+        return Status.SUCCESS if fault == self.get_input("kind") else Status.FAILURE

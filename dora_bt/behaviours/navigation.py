@@ -8,7 +8,7 @@ from py_trees.ports import PortInformation
 from ..navigation import PathFollower, PlanningError, clearance_map, plan_path, wrap
 from ..perception import DoorEstimate
 from ..skills.door_opening import DoorTarget, standoff_base_pose
-from .base import RobotBehaviour, Status
+from .base import RobotBehaviour, Status, parameter
 
 
 def facing_pose(point_world: np.ndarray, normal_world: np.ndarray, robot_xy: np.ndarray, distance: float, lateral: float = 0.0):
@@ -46,20 +46,24 @@ class TurnInPlace(RobotBehaviour):
     view on either side is found in one or two turns and the full circle in 2*pi/a.
     """
 
-    INPUT_PORTS: dict = {}
+    INPUT_PORTS = {
+        "angle": parameter(float, 0.6, "turn per run (rad, positive = counter-clockwise)"),
+        "sweep": parameter(bool, False, "search: turn left and right of the first heading, ever wider"),
+    }
     OUTPUT_PORTS = {
         "origin": PortInformation(data_type=float, required=False, description="heading (rad) the sweep is centred on")
     }
 
-    def __init__(self, name: str, angle: float = 0.6, sweep: bool = False, **kwargs):
+    def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
-        self.angle = float(angle)
-        self.sweep = sweep if isinstance(sweep, bool) else str(sweep).lower() == "true"
+        self.angle = 0.6
+        self.sweep = False
         self._goal = 0.0
         self._runs = 0
         self._yaw0 = 0.0
 
     def initialise(self) -> None:
+        self.angle, self.sweep = float(self.get_input("angle")), bool(self.get_input("sweep"))
         yaw = self.robot.odometry().yaw
         if not self.sweep:
             self._goal = wrap(yaw + self.angle)
@@ -92,12 +96,17 @@ class Navigate(RobotBehaviour):
     with ``center`` and ``normal``), ``distance`` m from it and ``lateral`` m to the
     side. FAILURE when no path exists or the goal is blocked."""
 
-    INPUT_PORTS = {"target": PortInformation(data_type=DoorEstimate, description="DoorEstimate (world)")}
+    INPUT_PORTS = {
+        "target": PortInformation(data_type=DoorEstimate, description="DoorEstimate (world)"),
+        "distance": parameter(float, 2.0, "stand-off from the door plane (m)"),
+        "lateral": parameter(float, 0.0, "offset along the door plane, to the robot's left facing it (m)"),
+        "timeout": parameter(float, 60.0, "give up after this long (s of robot time)"),
+    }
     OUTPUT_PORTS = {"goal": PortInformation(data_type=tuple, required=False, description="(x, y, yaw) base goal")}
 
-    def __init__(self, name: str, distance: float = 2.0, lateral: float = 0.0, timeout: float = 60.0, **kwargs):
+    def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
-        self.distance, self.lateral, self.timeout = float(distance), float(lateral), float(timeout)
+        self.distance, self.lateral, self.timeout = 2.0, 0.0, 60.0
         self._follower: PathFollower | None = None
         self._error = ""
         self._t0 = 0.0
@@ -105,7 +114,12 @@ class Navigate(RobotBehaviour):
     def goal_for(self, target, robot_xy) -> tuple[float, float, float]:
         return facing_pose(np.asarray(target.center), np.asarray(target.normal), robot_xy, self.distance, self.lateral)
 
+    def read_settings(self) -> None:
+        self.distance, self.lateral = float(self.get_input("distance")), float(self.get_input("lateral"))
+        self.timeout = float(self.get_input("timeout"))
+
     def initialise(self) -> None:
+        self.read_settings()
         self._follower, self._error = None, ""
         self._t0 = self.robot.time
         target = self.input_or_none("target")
@@ -150,11 +164,14 @@ class NavigateToHandle(Navigate):
     skills expect the base: :func:`dora_bt.skills.door_opening.standoff_base_pose`
     (its defaults are tuned per opening direction, so the leaf's sweep clears the base)."""
 
-    INPUT_PORTS = {"target": PortInformation(data_type=DoorTarget, description="DoorTarget")}
+    INPUT_PORTS = {
+        "target": PortInformation(data_type=DoorTarget, description="DoorTarget"),
+        "timeout": parameter(float, 40.0, "give up after this long (s of robot time)"),
+    }
     OUTPUT_PORTS = {"goal": PortInformation(data_type=tuple, required=False, description="(x, y, yaw) base goal")}
 
-    def __init__(self, name: str, timeout: float = 40.0, **kwargs):
-        super().__init__(name=name, timeout=timeout, **kwargs)
+    def read_settings(self) -> None:
+        self.timeout = float(self.get_input("timeout"))
 
     def goal_for(self, target, robot_xy):
         return standoff_base_pose(target)
@@ -166,18 +183,20 @@ class BackUp(RobotBehaviour):
     half width on the way."""
 
     INPUT_PORTS = {
-        "heading": PortInformation(data_type=float, required=False, description="heading (rad) to back away from")
+        "heading": PortInformation(data_type=float, required=False, description="heading (rad) to back away from"),
+        "distance": parameter(float, 1.0, "how far to back up (m)"),
     }
     OUTPUT_PORTS: dict = {}
 
-    def __init__(self, name: str, distance: float = 1.0, **kwargs):
+    def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
-        self.distance = float(distance)
+        self.distance = 1.0
         self._start = None
         self._blocked = False
         self._heading = None
 
     def initialise(self) -> None:
+        self.distance = float(self.get_input("distance"))
         odom = self.robot.odometry()
         self._start = odom.xy
         self._heading = self.input_or_none("heading")

@@ -11,7 +11,7 @@ from py_trees.ports import PortInformation
 from .. import perception
 from ..navigation import PathFollower, PlanningError
 from ..skills.door_opening import DoorTarget
-from .base import RobotBehaviour, Status
+from .base import RobotBehaviour, Status, parameter
 from .navigation import plan_base_path
 
 
@@ -20,9 +20,9 @@ class _FrameCollector(RobotBehaviour):
 
     The detector is perception's geometric RGB-D detector (no learned weights)."""
 
-    def __init__(self, name: str, frames: int = 3, **kwargs):
+    def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
-        self.frames = int(frames)
+        self.frames = 3
         self.detector = perception.GeometricDoorDetector()
         self._estimates: list = []
         self._taken = 0
@@ -32,6 +32,7 @@ class _FrameCollector(RobotBehaviour):
         self.last_detections: list = []  # 2-D detections of the latest frame, for the recorder
 
     def _reset_collection(self) -> None:
+        self.frames = int(self.get_input("frames"))
         self._estimates, self._taken = [], 0
 
     def _collect(self) -> bool:
@@ -64,7 +65,7 @@ class DetectDoor(_FrameCollector):
     """Look for a door in ``frames`` frames; SUCCESS with ``door`` (DoorEstimate, world),
     FAILURE when no door is seen (a valid outcome: the tree searches by turning)."""
 
-    INPUT_PORTS: dict = {}
+    INPUT_PORTS = {"frames": parameter(int, 3, "frames to fuse")}
     OUTPUT_PORTS = {"door": PortInformation(data_type=perception.DoorEstimate, required=False, description="DoorEstimate (world)")}
 
     def initialise(self) -> None:
@@ -92,11 +93,14 @@ class RemeasureIfAtEdge(_FrameCollector):
     drive to the viewpoint perception proposes and measure again; SUCCESS with the
     (possibly refined) ``door``. FAILURE only if the viewpoint cannot be reached."""
 
-    INPUT_PORTS = {"door": PortInformation(data_type=perception.DoorEstimate, description="DoorEstimate to check")}
+    INPUT_PORTS = {
+        "door": PortInformation(data_type=perception.DoorEstimate, description="DoorEstimate to check"),
+        "frames": parameter(int, 3, "frames to fuse when re-measuring"),
+    }
     OUTPUT_PORTS = {"refined": PortInformation(data_type=perception.DoorEstimate, required=False, description="re-measured DoorEstimate")}
 
-    def __init__(self, name: str, frames: int = 3, **kwargs):
-        super().__init__(name=name, frames=frames, **kwargs)
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name=name, **kwargs)
         self._phase = "check"
         self._follower: PathFollower | None = None
 
@@ -156,15 +160,15 @@ class DetectHandle(_FrameCollector):
     with ``handle`` (HandleEstimate), ``hinge`` (point on the hinge axis, world) and
     ``target`` (the DoorTarget the manipulation behaviours act on)."""
 
-    INPUT_PORTS = {"door": PortInformation(data_type=perception.DoorEstimate, description="DoorEstimate from afar")}
+    INPUT_PORTS = {
+        "door": PortInformation(data_type=perception.DoorEstimate, description="DoorEstimate from afar"),
+        "frames": parameter(int, 5, "frames to fuse"),
+    }
     OUTPUT_PORTS = {
         "handle": PortInformation(data_type=perception.HandleEstimate, required=False, description="HandleEstimate (world)"),
         "hinge": PortInformation(data_type=np.ndarray, required=False, description="hinge axis point (world, m)"),
         "target": PortInformation(data_type=DoorTarget, required=False, description="DoorTarget for manipulation"),
     }
-
-    def __init__(self, name: str, frames: int = 5, **kwargs):
-        super().__init__(name=name, frames=frames, **kwargs)
 
     def initialise(self) -> None:
         self._reset_collection()

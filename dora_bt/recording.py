@@ -233,6 +233,8 @@ class Recorder:
         # Entries are immutable values: a new object (or a new plain value) is a change.
         storage = py_trees.blackboard.Blackboard.storage
         for key, value in storage.items():
+            if key.startswith("/__literals__/"):
+                continue  # the tree's literal port values, not data
             last = self._last_blackboard.get(key, _MISSING)
             if last is value or (isinstance(value, (str, int, float, bool)) and last == value):
                 continue

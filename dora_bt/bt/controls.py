@@ -7,7 +7,7 @@ BehaviorTree.CPP's behaviour is surprising, so that nobody "fixes" them here.
 
 from __future__ import annotations
 
-from .ports import PortSpec, type_name  # noqa: F401  (type_name for docs)
+from .ports import PortSpec
 from .runtime import (
     FAILURE,
     IDLE,

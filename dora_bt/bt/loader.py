@@ -239,7 +239,7 @@ class Loader:
         children = [self.build(child, scope, prefix, stack) for child in element.children]
         name = element.get("name") or node_id
         uid = next(self._uid)
-        path = prefix + name + (f"::{uid}" if name == node_id else "")
+        path = prefix + name
         bindings = self.port_bindings(element, model, scope)
         conditions = self.conditions(element, scope)
         scripts_ok = self.script_ports(element, model, bindings, scope)
@@ -478,7 +478,7 @@ class Loader:
             return None
         node = SubTree(name or subtree_id, child, subtree_id)
         node.bt_init(self.context, scope)
-        path = prefix + (name or subtree_id) + ("" if name else f"::{uid}")
+        path = prefix + (name or subtree_id)
         self._stamp(node, element, "SubTree", path, uid, scope, conditions)
         return node
 
@@ -492,6 +492,18 @@ class Loader:
 
 
 _BAD = object()
+
+
+def _unique_paths(top) -> None:
+    """A node's path is its SubTree instances' names and its own (``FirstAttempt/Grasp``);
+    where two nodes share one, each gets BehaviorTree.CPP's ``::uid`` suffix."""
+    nodes = list(top.iterate())
+    counts: dict[str, int] = {}
+    for node in nodes:
+        counts[node.bt_path] = counts.get(node.bt_path, 0) + 1
+    for node in nodes:
+        if counts[node.bt_path] > 1:
+            node.bt_path = f"{node.bt_path}::{node.bt_uid}"
 
 
 def _source(tree: str | Path) -> tuple[bytes, str, Path | None]:
@@ -517,6 +529,7 @@ def build(tree: str | Path, nodes: Mapping[str, type] | None = None, *, registry
         top = loader.build_tree(main, Scope("/"), "", ())
         loader.unwritten_keys()
         if top is not None and not loader.failed:
+            _unique_paths(top)
             element = loader.trees[main]
             root = TreeRoot(main, top, context, loader.literals, loader.constants, source=f"{element.file}:{element.line}")
     problems = sorted(loader.problems, key=lambda p: (p.severity != "error", p.file, p.line))

@@ -541,6 +541,7 @@ class TreeRoot(py_trees.decorators.Decorator):
         self.literals = dict(literals or {})  # absolute key -> value: port literals (read-only)
         self.constants = dict(constants or {})  # absolute key -> text: SubTree literal remaps
         self.source = source
+        self.bt_id, self.bt_path = "BehaviorTree", name
         self.bt_result: Result = IDLE
         self.seed_blackboard(initial=True)
 

@@ -136,7 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
     sc.set_defaults(func=cmd_scene)
 
     b = sub.add_parser("bench", help="benchmarks that print figures")
-    b.add_argument("name", choices=["sim", "pose-grid", "hinge-offset", "doors"], help="which benchmark")
+    b.add_argument("name", choices=["sim", "pose-grid", "hinge-offset", "doors", "tree"], help="which benchmark")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--out", default="bench-out", help="folder for CSV/PNG outputs")
     b.add_argument("--quick", action="store_true", help="a smaller grid (for a first look)")

@@ -35,3 +35,10 @@ def test_bench_pose_grid_quick(tmp_path):
     assert ok == total
     assert (tmp_path / "pose_grid.csv").is_file() and (tmp_path / "pose_grid.png").is_file()
     assert {"family", "distance_m", "dx_m", "dz_m", "trusted"} <= set(out["cases"][0])
+
+
+def test_bench_tree_prints_every_figure(tmp_path):
+    out = bench("tree", tmp_path=tmp_path)
+    assert out["logic_tree_nodes"] >= 40
+    for key in ("load_open_door_ms", "check_open_door_ms", "tick_logic_tree_us", "tick_py_trees_equivalent_us"):
+        assert out[key] > 0

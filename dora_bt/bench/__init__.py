@@ -14,6 +14,8 @@ def main(args) -> int:
         from .pose_grid import run
     elif args.name == "doors":
         from .doors import run
+    elif args.name == "tree":
+        from .tree import run
     else:  # argparse's choices make this unreachable from the CLI
         raise DoraError(f"unknown benchmark {args.name!r}")
     return run(args)

@@ -20,10 +20,13 @@ from .runtime import (
 )
 
 
-class Sequence(ControlNode):
-    """Tick children in order; FAILURE at the first failure (and start over next time),
-    SUCCESS when all succeed. A RUNNING child is resumed, earlier ones are not re-ticked."""
+class _Serial(ControlNode):
+    """Sequence and Fallback, which mirror each other: tick the children in order, resuming
+    a RUNNING one; a child returning ``STOP`` ends the node with that status (and the next
+    run starts over); a child returning the other status moves on; when all are done the
+    node returns ``DONE``."""
 
+    STOP, DONE = FAILURE, SUCCESS
     ASYNC = False
 
     def __init__(self, name, children=None):
@@ -43,26 +46,26 @@ class Sequence(ControlNode):
             result = yield from execute_tick(child)
             if result is RUNNING:
                 return RUNNING
-            if result is FAILURE:
+            if result is self.STOP:
                 self.reset_children()
                 self.index = 0
-                return FAILURE
-            if result is SUCCESS:
-                self.index += 1
-                # AsyncSequence returns after a child that finished at once, asking for a
-                # wake-up, so that the tree stays interruptible.
-                if self.ASYNC and prev is IDLE and self.index < n:
-                    self.bt_context.emit_wake_up()
-                    return RUNNING
-            elif result is SKIPPED:
+                return result
+            if result is SKIPPED:
                 self.index += 1
                 self.skipped += 1
+                continue
+            self.index += 1
+            # The Async variants return after a child that finished at once, asking for a
+            # wake-up, so that the tree stays interruptible.
+            if self.ASYNC and prev is IDLE and self.index < n:
+                self.bt_context.emit_wake_up()
+                return RUNNING
         all_skipped = self.skipped == n
         if self.index == n:
             self.reset_children()
             self.index = 0
             self.skipped = 0
-        return SKIPPED if all_skipped else SUCCESS
+        return SKIPPED if all_skipped else self.DONE
 
     def halt(self):
         self.index = 0
@@ -70,8 +73,27 @@ class Sequence(ControlNode):
         super().halt()
 
 
+class Sequence(_Serial):
+    """Tick children in order; FAILURE at the first failure (and start over next time),
+    SUCCESS when all succeed. A RUNNING child is resumed, earlier ones are not re-ticked."""
+
+    STOP, DONE = FAILURE, SUCCESS
+
+
 class AsyncSequence(Sequence):
     """A Sequence that yields to the tree (a wake-up) after each child that finished at once."""
+
+    ASYNC = True
+
+
+class Fallback(_Serial):
+    """Tick children in order until one succeeds; FAILURE when all fail."""
+
+    STOP, DONE = SUCCESS, FAILURE
+
+
+class AsyncFallback(Fallback):
+    """A Fallback that yields to the tree (a wake-up) after each child that failed at once."""
 
     ASYNC = True
 
@@ -120,9 +142,13 @@ class SequenceWithMemory(ControlNode):
     # add this line of code or not?" and does not): a halted SequenceWithMemory resumes.
 
 
-class ReactiveSequence(ControlNode):
-    """Tick every child from the first on every tick; a RUNNING child halts all others,
-    so a condition before it that turns false halts it."""
+class _Reactive(ControlNode):
+    """ReactiveSequence and ReactiveFallback: tick every child from the first on every tick;
+    a RUNNING child halts all the others (so an earlier child whose result changes halts
+    it); a child returning ``STOP`` ends the node with that status; ``DONE`` when all have
+    returned the other one."""
+
+    STOP, DONE = FAILURE, SUCCESS
 
     def bt_tick(self):
         all_skipped = True
@@ -136,91 +162,27 @@ class ReactiveSequence(ControlNode):
                     if i != index:
                         self.halt_child(i)
                 return RUNNING
-            if result is FAILURE:
+            if result is self.STOP:
                 self.reset_children()
-                return FAILURE
+                return result
             if result is SKIPPED:
                 self.halt_child(index)  # so that it can be skipped again
         self.reset_children()
-        return SKIPPED if all_skipped else SUCCESS
+        return SKIPPED if all_skipped else self.DONE
 
 
-class Fallback(ControlNode):
-    """Tick children in order until one succeeds; FAILURE when all fail."""
+class ReactiveSequence(_Reactive):
+    """A Sequence that re-checks its earlier children on every tick: a condition before a
+    RUNNING child that turns false halts it."""
 
-    ASYNC = False
-
-    def __init__(self, name, children=None):
-        super().__init__(name, children)
-        self.index = 0
-        self.skipped = 0
-
-    def bt_tick(self):
-        n = len(self.children)
-        if self.status is IDLE:
-            self.skipped = 0
-        self.status = RUNNING
-        while self.index < n:
-            child = self.children[self.index]
-            self.current_child = child
-            prev = child.status
-            result = yield from execute_tick(child)
-            if result is RUNNING:
-                return RUNNING
-            if result is SUCCESS:
-                self.reset_children()
-                self.index = 0
-                return SUCCESS
-            if result is FAILURE:
-                self.index += 1
-                if self.ASYNC and prev is IDLE and self.index < n:
-                    self.bt_context.emit_wake_up()
-                    return RUNNING
-            elif result is SKIPPED:
-                self.index += 1
-                self.skipped += 1
-        all_skipped = self.skipped == n
-        if self.index == n:
-            self.reset_children()
-            self.index = 0
-            self.skipped = 0
-        return SKIPPED if all_skipped else FAILURE
-
-    def halt(self):
-        self.index = 0
-        self.skipped = 0
-        super().halt()
+    STOP, DONE = FAILURE, SUCCESS
 
 
-class AsyncFallback(Fallback):
-    """A Fallback that yields to the tree (a wake-up) after each child that failed at once."""
+class ReactiveFallback(_Reactive):
+    """A Fallback that re-checks its earlier children on every tick: an earlier child that
+    starts to succeed halts the RUNNING one."""
 
-    ASYNC = True
-
-
-class ReactiveFallback(ControlNode):
-    """Tick every child from the first on every tick until one succeeds; a RUNNING child
-    halts all others, so an earlier child that starts to succeed halts it."""
-
-    def bt_tick(self):
-        all_skipped = True
-        self.status = RUNNING
-        for index, child in enumerate(self.children):
-            self.current_child = child
-            result = yield from execute_tick(child)
-            all_skipped &= result is SKIPPED
-            if result is RUNNING:
-                for i in range(len(self.children)):
-                    if i != index:
-                        self.halt_child(i)
-                return RUNNING
-            if result is SUCCESS:
-                self.reset_children()
-                return SUCCESS
-            if result is SKIPPED:
-                self.halt_child(index)
-        self.reset_children()
-        return SKIPPED if all_skipped else FAILURE
+    STOP, DONE = SUCCESS, FAILURE
 
 
 class Parallel(ControlNode):

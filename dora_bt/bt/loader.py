@@ -446,27 +446,27 @@ class Loader:
                 autoremap = convert_from_string(element.get("_autoremap"), bool, "_autoremap")
             except PortValueError as exc:
                 self.problem(element, str(exc), "_autoremap")
-        remap: dict[str, str] = {}
-        constants: dict[str, str] = {}
+        remap: dict[str, str] = {}  # the instance's key -> the parent's key
+        constants: dict[str, str] = {}  # the instance's key -> literal text
+
+        def bind(port: str, text: str) -> None:
+            key = blackboard_pointer(text, port)
+            if key is not None:
+                remap[port] = key
+            else:
+                constants[port] = text
+
         for attribute, text in element.attrib.items():
             if attribute in ("ID", "name", "_autoremap") or attribute in CONDITION_ATTRIBUTES or not attribute[:1].isalpha():
                 continue
-            key = blackboard_pointer(text, attribute)
-            if key is not None:
-                remap[attribute] = key
-            else:
-                constants[attribute] = text
+            bind(attribute, text)
         for port, default in self.subtree_models.get(subtree_id, {}).items():
             if port in remap or port in constants or autoremap:
                 continue
             if default is None:
                 self.problem(element, f"SubTree {subtree_id!r}: its <TreeNodesModel> port {port!r} has no default and is not remapped")
-                continue
-            key = blackboard_pointer(default, port)
-            if key is not None:
-                remap[port] = key
             else:
-                constants[port] = default
+                bind(port, default)
         namespace = scope.namespace + _namespace_part(instance) + "/"
         child_scope = Scope(namespace, scope, remap, constants, autoremap)
         for key, text in constants.items():

@@ -1057,4 +1057,26 @@ CASES: list[Case] = [
         "consumed: the next tick_once that returns RUNNING re-ticks the root once "
         "more.",
     ),
+    # ------------------------------------------------------ async variants
+    Case(
+        "async_sequence_yields_after_each_child",
+        tree(
+            f"<ReactiveSequence>{C('guard', 'S')}<AsyncSequence>{A('a', 'S')}{A('b', 'S')}"
+            f"{A('c', 'RS')}</AsyncSequence></ReactiveSequence>"
+        ),
+        3,
+        pins="AsyncSequence returns RUNNING with a wake-up after each child that "
+        "succeeded at once, so tickOnce re-ticks the root: the guard above is ticked "
+        "before b and before c within one tick_once (a plain Sequence would not).",
+    ),
+    Case(
+        "async_fallback_yields_after_each_child",
+        tree(
+            f"<ReactiveSequence>{C('guard', 'S')}<AsyncFallback>{A('a', 'F')}{A('b', 'F')}"
+            f"{A('c', 'S')}</AsyncFallback></ReactiveSequence>"
+        ),
+        2,
+        pins="AsyncFallback returns RUNNING with a wake-up after each child that "
+        "failed at once: the guard is re-ticked between the children.",
+    ),
 ]

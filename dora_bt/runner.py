@@ -319,8 +319,9 @@ def run_cli(args, door, nodes=None) -> int:
     if args.json:
         print(json.dumps(outcome))
     else:
+        print(f"{outcome['status']}: {outcome['reason']}")
         print(
-            f"{outcome['status']}: {outcome['reason']}; door at {outcome['door_angle_deg']:.1f} deg after "
+            f"door at {outcome['door_angle_deg']:.1f} deg (peak {outcome['max_door_angle_deg']:.1f}) after "
             f"{outcome['sim_time_s']:.1f} s simulated ({outcome['wall_time_s']:.1f} s wall, {outcome['ticks']} ticks)"
         )
         if outcome["recording"]:

@@ -12,7 +12,7 @@ import py_trees
 import pytest
 from py_trees.ports import BehaviourWithPorts, PortInformation
 
-from dora_bt.bt import SKIPPED, TreeProblems, check_tree, load_tree
+from dora_bt.bt import SKIPPED, Behaviour, TreeProblems, TreeRuntimeError, check_tree, load_tree
 from dora_bt.tree import DEFAULT_TREE
 from dora_bt.tree import check_tree as dora_check_tree
 from dora_bt.tree import load_tree as dora_load_tree
@@ -298,3 +298,37 @@ def test_load_raises_the_first_error_as_one_line(tmp_path):
     with pytest.raises(TreeProblems) as info:
         load_tree(path)
     assert str(info.value) == f"{path}:4: unknown node <Nope>; `dora-bt nodes` lists the known ones"
+
+
+class Mean(Behaviour):
+    """Writes the mean of ``values`` (a ;-separated vector) plus ``offset``."""
+
+    INPUT_PORTS = {"values": PortInformation(list[float]), "offset": PortInformation(float, default_value=0.0)}
+    OUTPUT_PORTS = {"mean": PortInformation(float, required=False)}
+
+    def update(self):
+        values = self.get_input("values")
+        self._set_output("mean", sum(values) / len(values) + self.get_input("offset"))
+        return Status.SUCCESS
+
+
+class Broken(py_trees.behaviour.Behaviour):
+    def update(self):
+        return {}["no such key"]
+
+
+def test_vectors_and_script_numbers_reach_typed_ports():
+    xml = tree_xml('<Sequence><Script code="off := 2"/><Mean values="1;2.5;5.5" offset="{off}" mean="{m}"/></Sequence>')
+    root = load_tree(xml, {"Mean": Mean})
+    py_trees.trees.BehaviourTree(root).tick()
+    assert root.status == Status.SUCCESS
+    assert py_trees.blackboard.Blackboard.storage["/m"] == pytest.approx(5.0)  # 3.0 + the script's integer 2
+
+
+def test_a_behaviour_that_raises_names_its_node(tmp_path):
+    path = tmp_path / "t.xml"
+    path.write_text(tree_xml('<Sequence>\n<Broken name="Oops"/>\n</Sequence>'))
+    root = load_tree(path, {"Broken": Broken})
+    with pytest.raises(TreeRuntimeError) as info:
+        py_trees.trees.BehaviourTree(root).tick()
+    assert str(info.value) == f"node 'Oops' ({path}:4): KeyError: 'no such key'"

@@ -15,9 +15,9 @@ from __future__ import annotations
 from typing import Any
 
 import py_trees
-from py_trees.ports import BehaviourWithPorts, NoDataAvailable, PortInformation
+from py_trees.ports import NoDataAvailable, PortInformation
 
-from ..bt.ports import PortValueError, convert_from_string
+from ..bt.ports import Behaviour
 from ..errors import DoraError
 from ..interface import Robot
 
@@ -27,7 +27,7 @@ def parameter(data_type: type, default: Any, description: str) -> PortInformatio
     return PortInformation(data_type=data_type, default_value=default, required=False, description=description)
 
 
-class RobotBehaviour(BehaviourWithPorts):
+class RobotBehaviour(Behaviour):
     """A behaviour with ports that acts through a :class:`dora_bt.interface.Robot`.
 
     Abstract (declares no ports), so py_trees does not register it as a tree node.
@@ -47,24 +47,6 @@ class RobotBehaviour(BehaviourWithPorts):
     def event(self, text: str) -> None:
         self.events.append(text)
         self.feedback_message = text
-
-    def get_input(self, port_name: str, default: Any = None) -> Any:
-        """py_trees' ``get_input``, converting as BehaviorTree.CPP's ``getInput`` does: a
-        string entry (a SubTree's literal, a script's) by the port's type, an int for a
-        float port."""
-        try:
-            return super().get_input(port_name, default)
-        except TypeError:
-            value = self.blackboard_client.get(port_name)
-            data_type = self.input_ports()[port_name].data_type
-            if data_type is float and isinstance(value, int) and not isinstance(value, bool):
-                return float(value)
-            if isinstance(value, str):
-                try:
-                    return convert_from_string(value, data_type, f"{self.name}: port {port_name!r}:")
-                except PortValueError:
-                    pass
-            raise
 
     def input_or_none(self, port: str):
         """Input value, or None when the key holds no data yet."""

@@ -10,6 +10,7 @@ from .loader import Problem as Problem
 from .loader import TreeProblems as TreeProblems
 from .loader import check_tree as check_tree
 from .loader import load_tree as load_tree
+from .ports import Behaviour as Behaviour
 from .ports import PortSpec as PortSpec
 from .registry import BUILTINS as BUILTINS
 from .registry import NodeModuleError as NodeModuleError

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import py_trees
+import py_trees.ports
 
 from ..errors import DoraError
 
@@ -189,4 +190,28 @@ def convert_from_string(text: str, tp: Any, what: str = "value") -> Any:
                 errors.append(str(exc))
         fail(f"any of {type_name(tp)}")
     fail(f"convertible to {type_name(tp)} (only a {{key}} can set this port)")
+
+
+class Behaviour(py_trees.ports.BehaviourWithPorts):
+    """py_trees' behaviour with ports, reading its inputs as BehaviorTree.CPP's ``getInput``
+    does: a string entry (a SubTree's literal, a script's string) is converted by the port's
+    type, an integer is accepted by a float port (scripts store ``2`` as an integer).
+
+    Abstract (it declares no ports): subclass it and declare ``INPUT_PORTS``/``OUTPUT_PORTS``.
+    """
+
+    def get_input(self, port_name: str, default: Any = None) -> Any:
+        try:
+            return super().get_input(port_name, default)
+        except TypeError:
+            value = self.blackboard_client.get(port_name)
+            data_type = self.input_ports()[port_name].data_type
+            if data_type is float and isinstance(value, int) and not isinstance(value, bool):
+                return float(value)
+            if isinstance(value, str):
+                try:
+                    return convert_from_string(value, data_type, f"{self.name}: port {port_name!r}:")
+                except PortValueError:
+                    pass
+            raise
 

@@ -270,7 +270,12 @@ def execute_tick(node) -> Iterator[py_trees.behaviour.Behaviour]:
     conditions: Conditions | None = getattr(node, "bt_conditions", None)
     result = conditions.pre(node) if conditions is not None else None
     if result is None:
-        yield from node.tick()
+        try:
+            yield from node.tick()
+        except DoraError:
+            raise
+        except Exception as exc:  # a behaviour's own bug: name the node, keep the cause
+            raise TreeRuntimeError(node, f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}") from exc
         result = getattr(node, "bt_result", node.status) if isinstance(node, BtNode) else node.status
         if result is IDLE:
             raise TreeRuntimeError(node, "returned INVALID (a node returns SUCCESS, FAILURE or RUNNING)")

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import py_trees
 
+from .bt import SKIPPED
 from .errors import DoraError, InvalidSpec
 from .navigation import clearance_map
 from .tree import DEFAULT_TREE, TICK_DT, TREES_DIR, blackboard_value, load_tree, tick_until_done
@@ -95,9 +96,8 @@ def run_mission(
     tree_path = Path(tree_path) if tree_path is not None else DEFAULT_TREE
     py_trees.blackboard.Blackboard.storage.clear()
     root = load_tree(tree_path, nodes=nodes)
-    for problem in getattr(root, "warnings", ()):
-        if warn is not None:
-            warn(str(problem))
+    for problem in root.warnings if warn is not None else ():
+        warn(str(problem))
     scene_obj = build_scene(scene, door=door, seed=seed)
     world = World(scene_obj, seed=seed or 0)
     pose = start_pose(world, start)
@@ -163,6 +163,8 @@ def _outcome(tree, world, status, wall: float, record, limit: float, max_angle_d
     result = getattr(tree.root, "bt_result", status)
     if status == py_trees.common.Status.RUNNING:
         status_name, failed, reason = "TIME_LIMIT", None, f"time limit of {limit:g} s reached (--time-limit)"
+    elif result is SKIPPED:
+        status_name, failed, reason = "SKIPPED", None, "the tree was skipped (a pre-condition of its top node)"
     else:
         status_name = result.name
         failed, reason = failure_reason(tree.root)

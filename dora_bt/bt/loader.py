@@ -48,9 +48,12 @@ class Problem:
     severity: str = "error"
     column: int | None = None
 
+    @property
+    def where(self) -> str:
+        return f"{self.file}:{self.line}" + (f":{self.column}" if self.column else "")
+
     def __str__(self) -> str:
-        where = f"{self.file}:{self.line}" + (f":{self.column}" if self.column else "")
-        return f"{where}: {self.severity}: {self.message}"
+        return f"{self.where}: {self.severity}: {self.message}"
 
 
 class TreeProblems(DoraError):
@@ -60,9 +63,7 @@ class TreeProblems(DoraError):
         self.problems = problems
         errors = [p for p in problems if p.severity == "error"]
         more = f" (and {len(errors) - 1} more: dora-bt check lists them)" if len(errors) > 1 else ""
-        first = errors[0]
-        where = f"{first.file}:{first.line}" + (f":{first.column}" if first.column else "")
-        super().__init__(f"{where}: {first.message}{more}")
+        super().__init__(f"{errors[0].where}: {errors[0].message}{more}")
 
 
 def _suggest(name: str, known) -> str:

@@ -50,11 +50,6 @@ class NodeModel:
     max_children: int | None
     origin: str = ""
 
-    @property
-    def description(self) -> str:
-        doc = inspect.getdoc(self.cls) or ""
-        return doc.split("\n\n")[0].replace("\n", " ")
-
 
 def node_kind(cls: type) -> str:
     kind = getattr(cls, "NODE_TYPE", None)

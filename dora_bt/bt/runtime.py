@@ -86,7 +86,7 @@ def node_path(node) -> str:
 
 
 class TreeContext:
-    """What all nodes of one tree share: the clock, the wake-up signal, timers, observers."""
+    """What all nodes of one tree share: the clock, the wake-up signal and the timers."""
 
     def __init__(self, clock: Callable[[], float] | None = None):
         self.clock: Callable[[], float] = clock or time.monotonic
@@ -94,8 +94,6 @@ class TreeContext:
         self._wake = False
         self._timers: dict[int, tuple[float, int, Callable[[], None]]] = {}
         self._ids = itertools.count(1)
-        self.on_result: list[Callable[[Any, Result], None]] = []  # (node, what it returned)
-        self.on_halt: list[Callable[[Any], None]] = []  # (node) halted while RUNNING
 
     def now(self) -> float:
         return float(self.clock())
@@ -202,6 +200,28 @@ PRE_CONDITIONS = ("_failureIf", "_successIf", "_skipIf", "_while")  # BehaviorTr
 POST_CONDITIONS = ("_onHalted", "_onFailure", "_onSuccess", "_post")
 
 
+def run_script(node, scope: Scope, script, what: str):
+    """Evaluate a parsed script in ``scope`` for ``node``; a ScriptError becomes a
+    TreeRuntimeError naming the node and the attribute (``what``)."""
+    from .scripting import ScriptError
+
+    try:
+        return script.evaluate(ScopeEnvironment(scope))
+    except ScriptError as exc:
+        raise TreeRuntimeError(node, f"{what}: {exc}") from None
+
+
+def script_is_true(node, scope: Scope, script, what: str) -> bool:
+    """A script's value as BehaviorTree.CPP's conditions read it (``cast<bool>``)."""
+    from .scripting import ScriptError, truthy
+
+    value = run_script(node, scope, script, what)
+    try:
+        return truthy(value)
+    except ScriptError as exc:
+        raise TreeRuntimeError(node, f"{what}: {exc}") from None
+
+
 @dataclass
 class Conditions:
     """A node's pre/post-condition scripts (parsed), evaluated in the node's scope."""
@@ -210,21 +230,10 @@ class Conditions:
     scripts: dict[str, Any] = field(default_factory=dict)  # attribute -> Script
 
     def _run(self, node, attribute: str):
-        from .scripting import ScriptError
-
-        try:
-            return self.scripts[attribute].evaluate(ScopeEnvironment(self.scope))
-        except ScriptError as exc:
-            raise TreeRuntimeError(node, f"{attribute}: {exc}") from None
+        return run_script(node, self.scope, self.scripts[attribute], attribute)
 
     def _true(self, node, attribute: str) -> bool:
-        from .scripting import ScriptError, truthy
-
-        value = self._run(node, attribute)
-        try:
-            return truthy(value)
-        except ScriptError as exc:
-            raise TreeRuntimeError(node, f"{attribute}: {exc}") from None
+        return script_is_true(node, self.scope, self.scripts[attribute], attribute)
 
     def pre(self, node) -> Result | None:
         """BehaviorTree.CPP's ``checkPreConditions``: a status that replaces the tick, or None."""
@@ -275,19 +284,16 @@ def execute_tick(node) -> Iterator[py_trees.behaviour.Behaviour]:
         except DoraError:
             raise
         except Exception as exc:  # a behaviour's own bug: name the node, keep the cause
-            raise TreeRuntimeError(node, f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}") from exc
-        result = getattr(node, "bt_result", node.status) if isinstance(node, BtNode) else node.status
+            first_line = (str(exc).strip().splitlines() or [""])[0]
+            raise TreeRuntimeError(node, f"{type(exc).__name__}: {first_line}") from exc
+        result = node.bt_result if isinstance(node, BtNode) else node.status
         if result is IDLE:
             raise TreeRuntimeError(node, "returned INVALID (a node returns SUCCESS, FAILURE or RUNNING)")
     if conditions is not None and completed(result):
         conditions.post(node, result)
     if result is not SKIPPED:
         node.status = result
-    node.bt_last = (result, _context_tick(node))
-    context = getattr(node, "bt_context", None)
-    if context is not None:
-        for observer in context.on_result:
-            observer(node, result)
+    node.bt_last = (result, _context_tick(node))  # what it returned, and in which tick
     return result
 
 
@@ -313,12 +319,8 @@ def halt_node(node) -> None:
     elif was_running:
         node.stop(IDLE)
     node.status = IDLE
-    context = getattr(node, "bt_context", None)
     if was_running:
         node.bt_last = (IDLE, _context_tick(node))
-        if context is not None:
-            for observer in context.on_halt:
-                observer(node)
     conditions = getattr(node, "bt_conditions", None)
     if conditions is not None:
         conditions.halted(node)
@@ -366,21 +368,10 @@ class BtNode:
         return script
 
     def run_script(self, script, what: str = "code"):
-        from .scripting import ScriptError
-
-        try:
-            return script.evaluate(ScopeEnvironment(self.bt_scope))
-        except ScriptError as exc:
-            raise TreeRuntimeError(self, f"{what}: {exc}") from None
+        return run_script(self, self.bt_scope, script, what)
 
     def script_true(self, script, what: str = "code") -> bool:
-        from .scripting import ScriptError, truthy
-
-        value = self.run_script(script, what)
-        try:
-            return truthy(value)
-        except ScriptError as exc:
-            raise TreeRuntimeError(self, f"{what}: {exc}") from None
+        return script_is_true(self, self.bt_scope, script, what)
 
     # -- py_trees' lifecycle, in BehaviorTree.CPP's terms
     def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
@@ -408,19 +399,14 @@ class BtNode:
         self.terminate(new_status)
         self.status = new_status
 
-    def now(self) -> float:
-        return self.bt_context.now()
-
-    def port(self, name: str, default: Any = None) -> Any:
-        """The value of input port ``name`` (converted by its type), ``default`` if unset;
+    def port(self, name: str) -> Any:
+        """The value of input port ``name`` (converted by its type), or its default;
         raises TreeRuntimeError where the port has no value and no default."""
         binding = self.bt_ports.get(name)
         spec = self.PORTS[name]
         if binding is None:
             if spec.default is not None:
                 return spec.default
-            if default is not None:
-                return default
             raise TreeRuntimeError(self, f"missing port [{name}]")
         return binding.read(self, spec)
 
@@ -451,9 +437,6 @@ class PortBinding:
             except PortValueError as exc:
                 raise TreeRuntimeError(node, str(exc)) from None
         return value
-
-    def write(self, value: Any) -> None:
-        py_trees.blackboard.Blackboard.storage[self.key] = value
 
 
 class ControlNode(BtNode, py_trees.composites.Composite):
@@ -549,10 +532,6 @@ class TreeRoot(py_trees.decorators.Decorator):
         self.bt_id, self.bt_path = "BehaviorTree", name
         self.bt_result: Result = IDLE
         self.seed_blackboard(initial=True)
-
-    @property
-    def context(self) -> TreeContext:
-        return self.bt_context
 
     def seed_blackboard(self, initial: bool = False) -> None:
         """Write the literals the tree's ports read (py_trees' blackboard is global: a

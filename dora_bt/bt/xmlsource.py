@@ -7,7 +7,6 @@ from __future__ import annotations
 import re
 import xml.parsers.expat
 from dataclasses import dataclass, field
-from pathlib import Path
 
 
 class XmlSyntaxError(Exception):
@@ -140,7 +139,3 @@ def parse_xml(data: bytes, file: str) -> Element:
         message = xml.parsers.expat.ErrorString(exc.code)
         raise XmlSyntaxError(file, exc.lineno, exc.offset + 1, message) from None
     return roots[0]
-
-
-def read_xml(path: Path, display: str) -> Element:
-    return parse_xml(path.read_bytes(), display)

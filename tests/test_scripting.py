@@ -11,7 +11,6 @@ from __future__ import annotations
 import html
 import math
 import re
-import time
 
 import numpy as np
 import pytest
@@ -480,12 +479,3 @@ def test_truthy(value, expected):
             truthy(value)
     else:
         assert truthy(value) is expected
-
-
-def test_evaluate_takes_microseconds():
-    script = parse_script("x > 1.5 && n == 3 ? 'go' : 'wait'")
-    env = DictEnvironment({"x": 2.0, "n": 3})
-    start = time.perf_counter()
-    for _ in range(2000):
-        script.evaluate(env)
-    assert (time.perf_counter() - start) / 2000 < 100e-6

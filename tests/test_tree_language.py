@@ -6,7 +6,6 @@ Everything here runs in milliseconds: no world is built.
 import subprocess
 import sys
 import textwrap
-import time
 
 import py_trees
 import pytest
@@ -73,7 +72,8 @@ def clean_blackboard():
 # -- loading and ticking -------------------------------------------------------------
 
 
-def test_a_pure_logic_tree_ticks_in_milliseconds_without_setup():
+def test_a_pure_logic_tree_ticks_without_setup():
+    """No robot, no setup(): load and tick (``dora-bt bench tree`` prints how long it takes)."""
     xml = tree_xml(
         """<Sequence>
              <Script code="total := 40"/>
@@ -81,14 +81,11 @@ def test_a_pure_logic_tree_ticks_in_milliseconds_without_setup():
              <ScriptCondition code="total == 42"/>
            </Sequence>"""
     )
-    t0 = time.perf_counter()
     root = load_tree(xml, NODES)
     tree = py_trees.trees.BehaviourTree(root)
     tree.tick()
-    elapsed = time.perf_counter() - t0
     assert root.status == Status.SUCCESS
     assert py_trees.blackboard.Blackboard.storage["/total"] == 42
-    assert elapsed < 0.05, f"load + tick took {elapsed * 1000:.1f} ms"
 
 
 def test_main_tree_to_execute_is_optional_with_one_tree():

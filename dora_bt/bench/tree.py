@@ -5,7 +5,8 @@
   RetryUntilSuccessful, Inverter, Script, ScriptCondition, pre/post-conditions) (us);
 * the same control flow built from py_trees' own composites, ticked by py_trees, for
   the ratio: what BehaviorTree.CPP's semantics cost over py_trees' (both measured here,
-  in the same run).
+  in the same run);
+* parsing and evaluating a small script (us).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import time
 import py_trees
 
 from ..bt import load_tree
+from ..bt.scripting import DictEnvironment, parse_script
 from ..tree import DEFAULT_TREE, check_tree
 from ..tree import load_tree as load_dora_tree
 
@@ -83,6 +85,10 @@ def run(args) -> int:
     figures["tick_logic_tree_us"] = 1e6 * _per_call(dora.tick)
     figures["tick_py_trees_equivalent_us"] = 1e6 * _per_call(native.tick)
     figures["tick_cost_ratio_dora_over_py_trees"] = figures["tick_logic_tree_us"] / figures["tick_py_trees_equivalent_us"]
+    script = parse_script("x > 1.5 && n == 3 ? 'go' : 'wait'")
+    env = DictEnvironment({"x": 2.0, "n": 3})
+    figures["parse_script_us"] = 1e6 * _per_call(lambda: parse_script("x > 1.5 && n == 3 ? 'go' : 'wait'"), 0.2)
+    figures["evaluate_script_us"] = 1e6 * _per_call(lambda: script.evaluate(env), 0.2)
     assert root.status == Status.SUCCESS, "the logic tree must succeed"
     if args.json:
         print(json.dumps({k: round(v, 4) for k, v in figures.items()}))

@@ -99,6 +99,10 @@ def _first_difference(case, expected: dict, got: dict) -> str | None:
     return None
 
 
+# Deliberate difference: Sleep, Delay and Timeout run on BehaviorTree.CPP's wall-clock timer
+# thread, on dora-bt's tree clock (the robot's simulated time in a mission). The runners make
+# the two agree by sleeping period_ms of real time between BehaviorTree.CPP's ticks and
+# advancing dora-bt's clock by as much; deadlines sit well between ticks.
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_conformance(case):
     expected = run_btcpp(case.xml, case.ticks, case.period_ms)

@@ -50,6 +50,8 @@ class Problem:
 
     @property
     def where(self) -> str:
+        if not self.line:
+            return self.file
         return f"{self.file}:{self.line}" + (f":{self.column}" if self.column else "")
 
     def __str__(self) -> str:

@@ -78,11 +78,12 @@ class Recorder:
     tool for people, not an input to any behaviour).
     """
 
-    def __init__(self, path: str | Path, world: Any, application_id: str = "dora-bt"):
+    def __init__(self, path: str | Path, world: Any, application_id: str = "dora-bt", events=None):
         from .world.sim import body_names, body_poses, geom_visuals
 
         self.path = Path(path)
         self.world = world
+        self.events = events  # a runner.TickEvents run before this recorder: the tick's node events
         self._body_poses = body_poses
         self._body_entities = [f"world/{name}" for name in body_names(world.model)]
         self._body_rows: list[np.ndarray] = []  # one (nbody, 7) array per tick, wxyz
@@ -222,12 +223,8 @@ class Recorder:
                 if s != self._node_status[k]:
                     rec.log(self._node_entities[k], rr.StateChange(state=s))
             self._node_status = status
-        for n in nodes:
-            events = getattr(n, "events", None)
-            if events:
-                for text in events:
-                    rec.log("events", rr.TextLog(f"[{getattr(n, 'bt_path', n.name)}] {text}", level="INFO"))
-                events.clear()
+        for path, text in self.events.latest if self.events is not None else ():
+            rec.log("events", rr.TextLog(f"[{path}] {text}", level="INFO"))
 
     def _log_blackboard(self) -> None:
         # Entries are immutable values: a new object (or a new plain value) is a change.

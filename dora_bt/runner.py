@@ -90,28 +90,55 @@ def run_mission(
     The tree is loaded and checked first (``nodes``: users' behaviours by XML ID), before
     any world is built or file written; ``warn`` gets each warning line.
     ``snapshot``: a PNG to write with overview pictures of the start, the grasp and the end."""
-    from .recording import Recorder
-    from .world import World, build_scene
-
     tree_path = Path(tree_path) if tree_path is not None else DEFAULT_TREE
     py_trees.blackboard.Blackboard.storage.clear()
     root = load_tree(tree_path, nodes=nodes)
     for problem in root.warnings if warn is not None else ():
         warn(str(problem))
-    scene_obj = build_scene(scene, door=door, seed=seed)
-    world = World(scene_obj, seed=seed or 0)
+    world = make_world(scene, door=door, start=start, seed=seed)
+    try:
+        return execute(root, world, time_limit=time_limit, record=record, progress=progress, snapshot=snapshot)
+    finally:
+        world.close()
+
+
+def make_world(scene: str = "workshop", door=None, start: Start = Start(), seed: int | None = None, scene_obj=None,
+               noise=None):
+    """A world of ``scene`` (or of the already built ``scene_obj``) with the robot at ``start``
+    (``noise``: the sensors' :class:`~dora_bt.world.SensorNoise`, default on)."""
+    from .world import SensorNoise, World, build_scene
+
+    if scene_obj is None:
+        scene_obj = build_scene(scene, door=door, seed=seed)
+    world = World(scene_obj, seed=seed or 0, noise=noise if noise is not None else SensorNoise())
     pose = start_pose(world, start)
     grid = world.robot.static_map()
     i, j = grid.cell_of(pose[:2])
     clearance = clearance_map(grid)
     inside = 0 <= i < clearance.shape[0] and 0 <= j < clearance.shape[1]
     if not inside or clearance[i, j] < world.robot.dims.base_width / 2:
+        world.close()
         raise DoraError(f"start ({pose[0]:.2f}, {pose[1]:.2f}) m puts the base inside an obstacle")
     world.reset(base_pose=pose)
+    return world
+
+
+def execute(root, world, *, time_limit: float | None = None, record: str | Path | None = None,
+            progress: bool = False, snapshot: str | Path | None = None, handlers: list | None = None,
+            events: "TickEvents | None" = None) -> dict:
+    """Tick a loaded tree in ``world`` until it ends or ``time_limit`` (s of simulated time)
+    passes; return the outcome (``dora-bt run --json``'s object). ``handlers`` run after
+    every tick, after the recorder (``events``: the TickEvents they read, if any). The
+    recording is written to ``<record>.part`` and renamed only when the run ends normally.
+    The world stays open."""
+    from .recording import Recorder
+
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup(robot=world.robot)
     limit = time_limit or DEFAULT_TIME_LIMIT
-    handlers = []
+    events = events if events is not None else TickEvents()
+    peak_angle = PeakDoorAngle(world)
+    post_tick = [events, peak_angle]
     recorder = None
     part = None
     if record is not None:
@@ -121,23 +148,22 @@ def run_mission(
         if not record.parent.is_dir():
             raise DoraError(f"folder {record.parent} does not exist")
         part = record.with_name(record.name + ".part")
-        recorder = Recorder(part, world)
-        handlers.append(recorder)
+        recorder = Recorder(part, world, events=events)
+        post_tick.append(recorder)
     if progress:
-        handlers.append(Progress(world))
+        post_tick.append(Progress(world))
     snapshots = None
     if snapshot is not None:
         snapshot = Path(snapshot)
         if snapshot.suffix.lower() != ".png" or not snapshot.parent.is_dir():
             raise DoraError(f"--snapshot must name a .png file in an existing folder, got {snapshot}")
         snapshots = Snapshots(world)
-        handlers.append(snapshots)
+        post_tick.append(snapshots)
+    post_tick.extend(handlers or [])
     world.renderer()  # open the camera (GL context) before the clock starts, as a robot's driver would
-    peak_angle = PeakDoorAngle(world)
-    handlers.insert(0, peak_angle)
     wall0 = time.perf_counter()
     try:
-        status = tick_until_done(tree, world.robot, limit, post_tick=handlers, tick_dt=TICK_DT)
+        status = tick_until_done(tree, world.robot, limit, post_tick=post_tick, tick_dt=TICK_DT)
         wall = time.perf_counter() - wall0
         outcome = _outcome(tree, world, status, wall, record, limit, float(np.rad2deg(peak_angle.value)))
         if snapshots is not None:
@@ -151,9 +177,26 @@ def run_mission(
             recorder.close()
             part.unlink(missing_ok=True)
         raise
-    finally:
-        world.close()
     return outcome
+
+
+class TickEvents:
+    """The events the nodes reported during the last tick, ``[(node path, text)]``; drains
+    the nodes' ``events`` lists so that the recorder and a test's trace see each once."""
+
+    def __init__(self):
+        self.latest: list[tuple[str, str]] = []
+        self._nodes = None
+
+    def __call__(self, tree) -> None:
+        if self._nodes is None:
+            self._nodes = [n for n in tree.root.iterate() if hasattr(n, "events")]
+        self.latest = []
+        for node in self._nodes:
+            if node.events:
+                path = getattr(node, "bt_path", node.name)
+                self.latest.extend((path, text) for text in node.events)
+                node.events.clear()
 
 
 def _outcome(tree, world, status, wall: float, record, limit: float, max_angle_deg: float) -> dict:

@@ -1,89 +1,66 @@
-"""Each behaviour alone in the real world: real frames, real physics, real ticks."""
+"""Each behaviour alone in the real world: real frames, real physics, real ticks, through
+the same pytest fixtures users have (``dora_world``, ``run_node``, ``run_tree``)."""
 
 import numpy as np
 import py_trees
-import pytest
 
 from dora_bt.skills.door_opening import DoorTarget
 from dora_bt.tree import TICK_DT, load_tree
-from dora_bt.world import SensorNoise, World, build_scene
+from dora_bt.world import SensorNoise
 
 Status = py_trees.common.Status
 
 
-@pytest.fixture(scope="module")
-def world():
-    w = World(build_scene("workshop"), seed=1)
-    yield w
-    w.close()
+def tree(body: str) -> str:
+    return f'<root BTCPP_format="4"><BehaviorTree ID="T">{body}</BehaviorTree></root>'
 
 
-def tree_from(tmp_path, body: str) -> py_trees.trees.BehaviourTree:
-    path = tmp_path / "t.xml"
-    path.write_text(f'<root BTCPP_format="4" main_tree_to_execute="T"><BehaviorTree ID="T">{body}</BehaviorTree></root>')
-    py_trees.blackboard.Blackboard.storage.clear()
-    return py_trees.trees.BehaviourTree(load_tree(path))
-
-
-def run(tree, world, seconds: float) -> Status:
-    tree.setup(robot=world.robot)
-    for _ in range(int(seconds / TICK_DT)):
-        tree.tick()
-        if tree.root.status != Status.RUNNING:
-            break
-        world.step(TICK_DT)
-    return tree.root.status
-
-
-def facing_door(world, distance=3.0, lateral=0.0, heading=0.0):
-    t = world.truth.door()
-    world.reset(base_pose=(t.center[0] + lateral, t.center[1] - distance, np.pi / 2 + heading))
-
-
-def test_detect_door_succeeds_facing_a_door(world, tmp_path):
-    facing_door(world)
-    tree = tree_from(tmp_path, '<DetectDoor name="D" frames="3" door="{door}"/>')
-    assert run(tree, world, 2.0) == Status.SUCCESS
-    door = py_trees.blackboard.Blackboard.get("/door")
+def test_detect_door_succeeds_facing_a_door(dora_world, run_node):
+    world = dora_world(seed=1)
+    result = run_node("DetectDoor", {"frames": 3}, world=world, time_limit=2.0)
+    assert result.status == "SUCCESS"
     truth = world.truth.door()
-    assert np.linalg.norm(door.center - truth.center) < 0.03
-    assert door.hinge_side == truth.hinge_side
+    assert np.linalg.norm(result.outputs["door"].center - truth.center) < 0.03
+    assert result.outputs["door"].hinge_side == truth.hinge_side
 
 
-def test_detect_door_fails_facing_a_wall(world, tmp_path):
+def test_detect_door_fails_facing_a_wall(dora_world, run_node):
+    world = dora_world(seed=1)
     world.reset(base_pose=(0.0, 0.0, 0.0))  # facing the east wall
-    tree = tree_from(tmp_path, '<DetectDoor name="D" frames="3" door="{door}"/>')
-    assert run(tree, world, 2.0) == Status.FAILURE
-    assert "no door" in tree.root.decorated.feedback_message
+    result = run_node("DetectDoor", {"frames": 3}, world=world, time_limit=2.0)
+    assert result.status == "FAILURE"
+    assert result.outcome["reason"] == "DetectDoor: no door in view"
 
 
-def test_navigate_reaches_its_goal(world, tmp_path):
-    facing_door(world, distance=3.5, lateral=1.0, heading=0.3)
-    tree = tree_from(
-        tmp_path,
-        '<Sequence name="S"><DetectDoor name="D" door="{door}"/><Navigate name="N" target="{door}" distance="2.0"/></Sequence>',
+def test_navigate_reaches_its_goal(dora_world, run_tree):
+    world = dora_world(start=(3.5, -1.0, 0.3), seed=1)
+    result = run_tree(
+        tree('<Sequence name="S"><DetectDoor name="D" door="{door}"/><Navigate name="N" target="{door}" distance="2.0"/></Sequence>'),
+        world=world,
+        time_limit=40.0,
     )
-    assert run(tree, world, 40.0) == Status.SUCCESS
+    assert result.outcome["status"] == "SUCCESS"
+    assert result.trace.node("D").succeeded_before("N")
     odom = world.robot.odometry()
     truth = world.truth.door()
     np.testing.assert_allclose(odom.xy, truth.center[:2] + 2.0 * truth.normal[:2], atol=0.05)
     assert abs(np.rad2deg(odom.yaw) - 90.0) < 3.0
 
 
-def test_navigate_fails_cleanly_when_the_goal_is_inside_an_obstacle(world, tmp_path):
-    facing_door(world)
-    tree = tree_from(
-        tmp_path,
-        '<Sequence name="S"><DetectDoor name="D" door="{door}"/><Navigate name="N" target="{door}" distance="0.1"/></Sequence>',
+def test_navigate_fails_cleanly_when_the_goal_is_inside_an_obstacle(dora_world, run_tree):
+    world = dora_world(seed=1)
+    result = run_tree(
+        tree('<Sequence name="S"><DetectDoor name="D" door="{door}"/><Navigate name="N" target="{door}" distance="0.1"/></Sequence>'),
+        world=world,
+        time_limit=5.0,
     )
-    assert run(tree, world, 5.0) == Status.FAILURE
-    nav = next(n for n in tree.root.iterate() if n.name.endswith("N"))
-    assert "obstacle" in nav.feedback_message
+    assert result.outcome["status"] == "FAILURE"
+    assert result.outcome["failed_node"] == "N" and "obstacle" in result.outcome["reason"]
     assert abs(world.robot.odometry().v) < 1e-3
 
 
-def test_grasp_reports_a_miss(tmp_path):
-    world = World(build_scene("workshop"), noise=SensorNoise.off())
+def test_grasp_reports_a_miss(dora_world, run_node):
+    world = dora_world(noise=SensorNoise.off())
     truth = world.truth.door()
     world.reset(base_pose=(truth.center[0] + 0.2, truth.center[1] - 1.2, np.pi / 2))
     # A handle believed 25 cm in front of the real one: the fingers close on air.
@@ -94,29 +71,28 @@ def test_grasp_reports_a_miss(tmp_path):
         p_hinge_world=truth.hinge_point,
         opens="pull",
     )
-    tree = tree_from(tmp_path, '<Grasp name="G" target="{target}"/>')
-    py_trees.blackboard.Blackboard.set("/target", target)
-    assert run(tree, world, 15.0) == Status.FAILURE
-    assert "miss" in tree.root.decorated.feedback_message
+    result = run_node("Grasp", {"target": target}, world=world, time_limit=15.0)
+    assert result.status == "FAILURE"
+    assert "miss" in result.outcome["reason"]
     world.step(1.0)
     assert world.robot.gripper_width() > 0.05  # it let go (opened) again
-    world.close()
 
 
-def test_preempting_a_running_behaviour_stops_the_robot(world, tmp_path):
-    facing_door(world, distance=3.5, lateral=1.0)
-    tree = tree_from(
-        tmp_path,
-        '<Sequence name="S"><DetectDoor name="D" door="{door}"/><Navigate name="N" target="{door}" distance="1.5"/></Sequence>',
+def test_preempting_a_running_behaviour_stops_the_robot(dora_world):
+    world = dora_world(start=(3.5, -1.0, 0.0), seed=1)
+    py_trees.blackboard.Blackboard.storage.clear()
+    root = load_tree(
+        tree('<Sequence name="S"><DetectDoor name="D" door="{door}"/><Navigate name="N" target="{door}" distance="1.5"/></Sequence>')
     )
-    tree.setup(robot=world.robot)
+    bt = py_trees.trees.BehaviourTree(root)
+    bt.setup(robot=world.robot)
     for _ in range(40):  # detect, then drive for a while
-        tree.tick()
+        bt.tick()
         world.step(TICK_DT)
-    nav = next(n for n in tree.root.iterate() if n.name.endswith("N"))
+    nav = next(n for n in root.iterate() if n.name == "N")
     assert nav.status == Status.RUNNING
     assert abs(world.robot.odometry().v) > 0.1
-    tree.root.stop(Status.INVALID)  # the parent preempts: RUNNING -> INVALID
+    root.stop(Status.INVALID)  # the parent halts it: RUNNING -> INVALID, terminate() stops the motion
     assert nav.status == Status.INVALID
     world.step(1.5)  # the base decelerates at its 0.5 m/s^2 limit
     odom = world.robot.odometry()

@@ -28,11 +28,17 @@ from dora_bt.skills import (
     run_skill,
     standoff_base_pose,
 )
-from dora_bt.world import DoorSpec, World, build_scene
+from dora_bt.world import World
 
 
-def _world(opens: str, hinge: str = "left", **spec) -> World:
-    return World(build_scene("workshop", door=DoorSpec(opens=opens, hinge=hinge, width=0.9, **spec)), seed=0)
+@pytest.fixture
+def door_world(dora_world):
+    """The workshop with a 0.9 m door that opens ``opens`` (from dora-bt's ``dora_world``)."""
+
+    def make(opens: str, hinge: str = "left", **spec) -> World:
+        return dora_world("workshop", door={"opens": opens, "hinge": hinge, "width": 0.9, **spec})
+
+    return make
 
 
 def _target(world: World, hinge_offset_frac: float = 0.0) -> tuple[DoorTarget, DoorTarget]:
@@ -87,8 +93,8 @@ def test_push_grasp_yaw_depends_on_the_latch_side_and_turns_towards_the_latch_ed
         assert resolve_grasp_yaw(t, 0.1) == 0.1
 
 
-def test_pull_door_opens_from_a_20_percent_hinge_offset_with_the_whole_body():
-    world = _world("pull")
+def test_pull_door_opens_from_a_20_percent_hinge_offset_with_the_whole_body(door_world):
+    world = door_world("pull")
     est, true = _target(world, 0.2)
     base0 = np.array(standoff_base_pose(true))
     seq, peak_deg = _open(world, 0.2)
@@ -105,10 +111,10 @@ def test_pull_door_opens_from_a_20_percent_hinge_offset_with_the_whole_body():
     assert np.linalg.norm([odo.x - base0[0], odo.y - base0[1]]) > 0.1  # the base took part
 
 
-def test_push_door_opens_and_the_base_follows_into_the_doorway():
+def test_push_door_opens_and_the_base_follows_into_the_doorway(door_world):
     # Each skill started on its own, as the behaviour tree runs them (no wiring between
     # the steps: AdaptiveOpen takes the grasp width and start pose from the robot).
-    world = _world("push")
+    world = door_world("push")
     est, true = _target(world, -0.1)
     world.reset(base_pose=standoff_base_pose(true))
     for skill in door_opening_skills(est):
@@ -119,11 +125,11 @@ def test_push_door_opens_and_the_base_follows_into_the_doorway():
     assert world.truth.base_pose()[1] > 3.5
 
 
-def test_right_hinged_push_door_with_a_closer_opens_from_standalone_skills():
+def test_right_hinged_push_door_with_a_closer_opens_from_standalone_skills(door_world):
     # The tree's behaviours name no grasp yaw: the skills must pick the push door's
     # (a square-on grasp jams the wrist on the latch-side jamb at 15-20 deg and the
     # hinge estimate runs away). Heavy leaf and a closer, as random rooms draw them.
-    world = _world("push", hinge="right", mass=30.0, closer=3.0)
+    world = door_world("push", hinge="right", mass=30.0, closer=3.0)
     est, true = _target(world, 0.1)
     world.reset(base_pose=standoff_base_pose(true))
     opener = AdaptiveOpen(est)
@@ -139,9 +145,9 @@ def test_right_hinged_push_door_with_a_closer_opens_from_standalone_skills():
     assert err <= err0 / 2
 
 
-def test_latch_that_does_not_release_trips_the_force_limit_and_the_arm_lets_go():
+def test_latch_that_does_not_release_trips_the_force_limit_and_the_arm_lets_go(door_world):
     # The lock's lever must turn 0.7 rad; the robot presses 0.5 rad, so the bolt stays in.
-    world = _world("pull", release_angle=0.7)
+    world = door_world("pull", release_angle=0.7)
     # The friction grasp slips along the approach axis at about 38 N, hence a 30 N limit.
     seq, peak_deg = _open(world, 0.0, force_limit=30.0)
     assert not seq.success
@@ -154,9 +160,9 @@ def test_latch_that_does_not_release_trips_the_force_limit_and_the_arm_lets_go()
     assert np.linalg.norm(robot.hand_pose()[:3, 3] - world.truth.door().handle_point) > 0.08  # backed off
 
 
-def test_a_handle_pulled_out_of_the_fingers_is_reported_within_0p2_s():
+def test_a_handle_pulled_out_of_the_fingers_is_reported_within_0p2_s(door_world):
     # Same locked door; since the pads are stiff (world.robot PAD_SOLREF) the grasp holds past 80 N.
-    world = _world("pull", release_angle=0.7)
+    world = door_world("pull", release_angle=0.7)
     est, true = _target(world)
     world.reset(base_pose=standoff_base_pose(true))
     robot = world.robot
@@ -178,8 +184,8 @@ def test_a_handle_pulled_out_of_the_fingers_is_reported_within_0p2_s():
     assert robot.gripper_width() > 0.05
 
 
-def test_abort_stops_the_pull_where_it_is():
-    world = _world("pull")
+def test_abort_stops_the_pull_where_it_is(door_world):
+    world = door_world("pull")
     est, true = _target(world, 0.1)
     world.reset(base_pose=standoff_base_pose(true))
     robot = world.robot
@@ -201,8 +207,8 @@ def test_abort_stops_the_pull_where_it_is():
     assert abs(robot.odometry().v) < 0.01 and robot.gripper_width() > 0.008  # still holding
 
 
-def test_grasp_on_empty_air_reports_a_miss():
-    world = _world("pull")
+def test_grasp_on_empty_air_reports_a_miss(door_world):
+    world = door_world("pull")
     robot = world.robot
     T = robot.hand_pose()
     robot.command_gripper(0.11)

@@ -112,7 +112,7 @@ def _is_node_class(obj, module_name: str) -> bool:
 
 
 def load_node_module(spec: str) -> dict[str, type]:
-    """The nodes a user module defines: ``FILE.py`` or ``package.module``.
+    """The nodes a user module defines: ``FILE.py``, a package's folder, or ``package.module``.
 
     A module may list them in ``NODES`` (a dict of XML ID -> class, or a list of classes);
     otherwise every py_trees behaviour class defined in it (not imported into it, not
@@ -123,20 +123,11 @@ def load_node_module(spec: str) -> dict[str, type]:
         if spec.endswith(".py") or path.is_file():
             if not path.is_file():
                 raise NodeModuleError(f"--nodes {spec}: no such file")
-            name = f"dora_bt_user_nodes.{path.stem}_{abs(hash(str(path.resolve()))) % 10**8}"
-            if name in sys.modules:
-                module = sys.modules[name]
-            else:
-                module_spec = importlib.util.spec_from_file_location(name, path)
-                module = importlib.util.module_from_spec(module_spec)
-                sys.modules[name] = module
-                try:
-                    module_spec.loader.exec_module(module)
-                except BaseException:
-                    sys.modules.pop(name, None)
-                    raise
+            module = _import_path(f"dora_bt_user_nodes.{path.stem}_{abs(hash(str(path.resolve()))) % 10**8}", path)
+        elif path.is_dir() and (path / "__init__.py").is_file():
+            module = _import_path(path.resolve().name, path / "__init__.py", package_dir=path)
         else:
-            module = importlib.import_module(spec)
+            module = _import_module(spec)
     except NodeModuleError:
         raise
     except SyntaxError as exc:
@@ -161,6 +152,34 @@ def load_node_module(spec: str) -> dict[str, type]:
         if not (inspect.isclass(cls) and issubclass(cls, py_trees.behaviour.Behaviour)):
             raise NodeModuleError(f"--nodes {spec}: NODES[{name!r}] is not a py_trees behaviour class")
     return nodes
+
+
+def _import_path(name: str, path: Path, package_dir: Path | None = None):
+    """A module (or, with ``package_dir``, a package) from its file, under ``name``."""
+    if name in sys.modules:
+        return sys.modules[name]
+    locations = [str(package_dir)] if package_dir is not None else None
+    module_spec = importlib.util.spec_from_file_location(name, path, submodule_search_locations=locations)
+    module = importlib.util.module_from_spec(module_spec)
+    sys.modules[name] = module
+    try:
+        module_spec.loader.exec_module(module)
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
+    return module
+
+
+def _import_module(name: str):
+    """``package.module``, importable, or found from the current folder (as ``python -m``
+    would: the ``dora-bt`` script does not put the current folder on the path)."""
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        if exc.name != name.split(".")[0] or str(Path.cwd()) in sys.path:
+            raise
+    sys.path.insert(0, str(Path.cwd()))
+    return importlib.import_module(name)
 
 
 def _one_line(exc: BaseException) -> str:

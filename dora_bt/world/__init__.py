@@ -10,6 +10,7 @@ from .door import DoorSpec as DoorSpec
 from .scenes import SCENES as SCENES
 from .scenes import Scene as Scene
 from .scenes import build_scene as build_scene
+from .scenes import cached_scene as cached_scene
 from .sim import DoorTruth as DoorTruth
 from .sim import GroundTruth as GroundTruth
 from .sim import SensorNoise as SensorNoise

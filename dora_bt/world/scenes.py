@@ -12,6 +12,8 @@ Every room has a corridor behind its door wall, so that push doors open into fre
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,6 +50,20 @@ class Scene:
     @property
     def door(self) -> DoorNames:
         return self.doors[0]
+
+
+_COMPILED: dict[tuple, Scene] = {}
+
+
+def cached_scene(name: str, door: DoorSpec | None = None, seed: int | None = None) -> Scene:
+    """:func:`build_scene`, compiled once per (scene, door, seed) in this process; each call
+    returns the scene with a copy of the compiled model, since the robot writes some model
+    fields (the gripper's force range), so that nothing is shared between two worlds."""
+    key = (name, door, seed)
+    if key not in _COMPILED:
+        _COMPILED[key] = build_scene(name, door=door, seed=seed)
+    scene = _COMPILED[key]
+    return dataclasses.replace(scene, model=copy.deepcopy(scene.model))
 
 
 def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None) -> Scene:

@@ -30,11 +30,27 @@ __all__ = ["DEFAULT_TREE", "TICK_DT", "TREES_DIR", "TreeProblems", "blackboard_v
            "dora_nodes", "groot_nodes_model", "load_tree", "registry", "tick_until_done"]
 
 
+# The XML IDs of dora-bt's own behaviours (dora_bt.behaviours), listed here so that a tree
+# that names none of them loads without importing perception, skills and control.
+DORA_NODES = (
+    "DetectDoor",
+    "RemeasureIfAtEdge",
+    "Navigate",
+    "NavigateToHandle",
+    "TurnInPlace",
+    "BackUp",
+    "DetectHandle",
+    "Grasp",
+    "Unlatch",
+    "AdaptiveOpen",
+    "Release",
+    "FaultIs",
+)
+
+
 def dora_node_names() -> tuple[str, ...]:
     """The IDs of dora-bt's own behaviours (without importing them)."""
-    from .behaviours.names import NODES
-
-    return NODES
+    return DORA_NODES
 
 
 def dora_nodes() -> dict[str, type]:

@@ -109,3 +109,12 @@ def test_passing_tests_leave_nothing_unless_asked(tmp_path):
     proc = pytest_example("-k", "three_times", "--dora-record-failures", str(out), "--dora-record-all")
     assert proc.returncode == 0, proc.stdout[-3000:]
     assert len(list(out.glob("*.rrd"))) == 2
+
+
+def test_the_readme_test_passes_as_written(tmp_path):
+    readme = (EXAMPLE.parent.parent / "README.md").read_text()
+    head = "def test_the_door_opens_and_the_grasp_comes_first"
+    code = head + readme.split("```python\n" + head, 1)[1].split("```", 1)[0]
+    (tmp_path / "test_readme.py").write_text(code)
+    proc = pytest_example(str(tmp_path / "test_readme.py"), "--rootdir", str(tmp_path), cwd=EXAMPLE.parent.parent)
+    assert proc.returncode == 0, proc.stdout[-3000:]

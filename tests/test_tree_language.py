@@ -329,3 +329,14 @@ def test_a_behaviour_that_raises_names_its_node(tmp_path):
     with pytest.raises(TreeRuntimeError) as info:
         py_trees.trees.BehaviourTree(root).tick()
     assert str(info.value) == f"node 'Oops' ({path}:4): KeyError: 'no such key'"
+
+
+def test_the_dora_nodes_list_names_every_dora_bt_behaviour():
+    from dora_bt.tree import DORA_NODES, dora_nodes
+
+    behaviours = __import__("dora_bt.behaviours", fromlist=["*"])
+    defined = {name for name, obj in vars(behaviours).items()
+               if isinstance(obj, type) and issubclass(obj, py_trees.behaviour.Behaviour)
+               and hasattr(obj, "INPUT_PORTS") and name != "RobotBehaviour"}
+    assert set(DORA_NODES) == defined
+    assert set(dora_nodes()) == defined

@@ -14,4 +14,3 @@ from .navigation import TurnInPlace as TurnInPlace
 from .perception import DetectDoor as DetectDoor
 from .perception import DetectHandle as DetectHandle
 from .perception import RemeasureIfAtEdge as RemeasureIfAtEdge
-from .names import NODES as NODES

@@ -27,7 +27,7 @@ import py_trees
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .tree import blackboard_value
+from .tree import TICK_DT, blackboard_value
 
 TRUTH, ESTIMATE = (60, 180, 75), (50, 120, 230)
 ARROW_COLOURS = {  # thesis Fig. 21: green with force feedback, red without
@@ -312,7 +312,14 @@ class Recorder:
         self.rec.log("events", rr.TextLog(text, level=level))
 
     def close(self) -> None:
+        """Write what is buffered, with one closing row after the last tick: the lanes'
+        final states get a tick's width instead of none."""
         self._flush()
+        if self._nodes is not None and self.tick > 0:
+            self.rec.set_time("tick", sequence=self.tick)
+            self.rec.set_time("sim_time", duration=self.world.time + TICK_DT)
+            for entity, state in zip(self._node_entities, self._node_status):
+                self.rec.log(entity, rr.StateChange(state=state))
         self.rec.flush()
         self.rec.disconnect()
 

@@ -91,6 +91,9 @@ def seed(text: str) -> int:
     return value
 
 
+DEFAULT_VIEWER = "rerun+http://127.0.0.1:9876/proxy"  # a Rerun Viewer's own gRPC server
+
+
 class OneLineParser(argparse.ArgumentParser):
     """argparse, with its errors on one line (``dora-bt: error: ...``) and exit code 2."""
 
@@ -118,6 +121,18 @@ def build_parser() -> argparse.ArgumentParser:
     rec = run.add_mutually_exclusive_group()
     rec.add_argument("--record", default=None, metavar="PATH", help="Rerun recording path (.rrd)")
     rec.add_argument("--no-record", action="store_true", help="do not record")
+    live = run.add_argument_group("watching a run live (each with or without --record)")
+    live.add_argument("--connect", nargs="?", const=DEFAULT_VIEWER, default=None, metavar="URL",
+                      help=f"stream to a running Rerun Viewer (default {DEFAULT_VIEWER})")
+    live.add_argument("--spawn", action="store_true", help="start a Rerun Viewer and stream to it")
+    live.add_argument("--serve-web", nargs="?", const=9090, default=None, type=int, metavar="PORT",
+                      help="host Rerun's web viewer on PORT (default 9090) and stream to it; it stays up until Ctrl-C")
+    live.add_argument("--groot", nargs="?", const=1667, default=None, type=int, metavar="PORT",
+                      help="serve BehaviorTree.CPP's Groot2 monitor protocol on PORT and PORT+1 (default 1667)")
+    pace = live.add_mutually_exclusive_group()
+    pace.add_argument("--realtime", action="store_true", help="run at the speed of simulated time (same as --pace 1)")
+    pace.add_argument("--pace", type=float, default=None, metavar="X",
+                      help="run X times faster than real time (default: as fast as possible)")
     run.add_argument("--json", action="store_true", help="print one JSON object with the outcome")
     run.add_argument("--time-limit", type=float, default=None, help="simulated seconds (default: 240)")
     run.add_argument("--snapshot", default=None, metavar="PNG", help="write overview pictures of the start, grasp and end")

@@ -7,6 +7,7 @@ normally, so a failed start or a crash never leaves a half-written .rrd behind.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import sys
@@ -84,22 +85,39 @@ def run_mission(
     snapshot: str | Path | None = None,
     nodes: dict | None = None,
     warn=None,
+    live=None,
+    pace: float | None = None,
+    groot: int | None = None,
 ) -> dict:
     """Run a tree to SUCCESS, FAILURE or its time limit; return the outcome as a dict.
 
     The tree is loaded and checked first (``nodes``: users' behaviours by XML ID), before
     any world is built or file written; ``warn`` gets each warning line.
-    ``snapshot``: a PNG to write with overview pictures of the start, the grasp and the end."""
+    ``snapshot``: a PNG to write with overview pictures of the start, the grasp and the end.
+    ``live``: a :class:`dora_bt.recording.Sinks` to stream to as well; ``pace``: run at that many
+    times real time (1: real time; None: as fast as possible); ``groot``: serve the Groot2
+    monitor protocol on that port (:mod:`dora_bt.groot`)."""
     tree_path = Path(tree_path) if tree_path is not None else DEFAULT_TREE
     py_trees.blackboard.Blackboard.storage.clear()
     root = load_tree(tree_path, nodes=nodes)
     for problem in root.warnings if warn is not None else ():
         warn(str(problem))
-    world = make_world(scene, door=door, start=start, seed=seed)
+    publisher = None
+    if groot is not None:
+        from .groot import Groot2Publisher
+
+        publisher = Groot2Publisher(root, port=groot)
     try:
-        return execute(root, world, time_limit=time_limit, record=record, progress=progress, snapshot=snapshot)
+        world = make_world(scene, door=door, start=start, seed=seed)
+        try:
+            return execute(root, world, time_limit=time_limit, record=record, progress=progress, snapshot=snapshot,
+                           live=live, pace=pace, handlers=[publisher] if publisher is not None else None)
+        finally:
+            world.close()
     finally:
-        world.close()
+        if publisher is not None:
+            publisher()  # the final state, after the tree's last halt
+            publisher.close()
 
 
 def make_world(scene: str = "workshop", door=None, start: Start = Start(), seed: int | None = None, scene_obj=None,
@@ -125,13 +143,13 @@ def make_world(scene: str = "workshop", door=None, start: Start = Start(), seed:
 
 def execute(root, world, *, time_limit: float | None = None, record: str | Path | None = None,
             progress: bool = False, snapshot: str | Path | None = None, handlers: list | None = None,
-            events: "TickEvents | None" = None) -> dict:
+            events: "TickEvents | None" = None, live=None, pace: float | None = None) -> dict:
     """Tick a loaded tree in ``world`` until it ends or ``time_limit`` (s of simulated time)
     passes; return the outcome (``dora-bt run --json``'s object). ``handlers`` run after
     every tick, after the recorder (``events``: the TickEvents they read, if any). The
     recording is written to ``<record>.part`` and renamed only when the run ends normally.
     The world stays open."""
-    from .recording import Recorder
+    from .recording import Recorder, Sinks
 
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup(robot=world.robot)
@@ -148,7 +166,9 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
         if not record.parent.is_dir():
             raise DoraError(f"folder {record.parent} does not exist")
         part = record.with_name(record.name + ".part")
-        recorder = Recorder(part, world, events=events)
+    if record is not None or live is not None:
+        sinks = dataclasses.replace(live, path=part) if live is not None else Sinks(path=part)
+        recorder = Recorder(sinks, world, events=events, tree_path=getattr(root, "source", None))
         post_tick.append(recorder)
     if progress:
         post_tick.append(Progress(world))
@@ -160,8 +180,13 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
         snapshots = Snapshots(world)
         post_tick.append(snapshots)
     post_tick.extend(handlers or [])
+    pacer = Pacer(world, pace) if pace is not None else None
+    if pacer is not None:
+        post_tick.append(pacer)
     world.renderer()  # open the camera (GL context) before the clock starts, as a robot's driver would
     wall0 = time.perf_counter()
+    if pacer is not None:
+        pacer.start()
     try:
         status = tick_until_done(tree, world.robot, limit, post_tick=post_tick, tick_dt=TICK_DT)
         wall = time.perf_counter() - wall0
@@ -170,14 +195,36 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
             snapshots.write(snapshot, outcome)
         if recorder is not None:
             recorder.event(f"mission {outcome['status']}: {outcome['reason']}")
-            recorder.close()
-            part.replace(record)
+            recorder.close(outcome)
+            if part is not None:
+                part.replace(record)
+            if getattr(recorder, "web_url", None):
+                outcome["web_viewer"] = recorder.web_url
     except BaseException:
         if recorder is not None:
             recorder.close()
-            part.unlink(missing_ok=True)
+            if part is not None:
+                part.unlink(missing_ok=True)
         raise
     return outcome
+
+
+class Pacer:
+    """A post-tick handler that holds the run to ``pace`` times real time (1: real time),
+    for people watching it live; without it a run goes as fast as it can."""
+
+    def __init__(self, world, pace: float):
+        self.world, self.pace = world, float(pace)
+        self.start()
+
+    def start(self) -> None:
+        """Count from now: call it just before the first tick."""
+        self._wall0, self._sim0 = time.perf_counter(), self.world.time
+
+    def __call__(self, tree) -> None:
+        ahead = (self.world.time + TICK_DT - self._sim0) / self.pace - (time.perf_counter() - self._wall0)
+        if ahead > 0:
+            time.sleep(ahead)
 
 
 class TickEvents:
@@ -335,17 +382,23 @@ class Progress:
 
 
 def run_cli(args, door, nodes=None) -> int:
+    from .recording import Sinks
+
     start = Start.parse(args.start)
     if args.tree is not None and not Path(args.tree).is_file():
         raise DoraError(f"tree file {args.tree} not found")
+    live = Sinks(connect=getattr(args, "connect", None), spawn=getattr(args, "spawn", False),
+                 serve_web=getattr(args, "serve_web", None) is not None, web_port=getattr(args, "serve_web", None))
+    pace = 1.0 if getattr(args, "realtime", False) else getattr(args, "pace", None)
+    if pace is not None and not pace > 0:
+        raise InvalidSpec("--pace", "value", pace, "a number > 0 (times real time)")
     record = None
-    if not args.no_record:
-        if args.record:
-            record = Path(args.record)
-        else:
-            stem = Path(args.tree).stem if args.tree else DEFAULT_TREE.stem
-            RECORDINGS_DIR.mkdir(exist_ok=True)
-            record = RECORDINGS_DIR / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}.rrd"
+    if args.record:
+        record = Path(args.record)
+    elif not args.no_record and not live.live:  # watching live records to a file only with --record
+        stem = Path(args.tree).stem if args.tree else DEFAULT_TREE.stem
+        RECORDINGS_DIR.mkdir(exist_ok=True)
+        record = RECORDINGS_DIR / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}.rrd"
     outcome = run_mission(
         args.tree,
         scene=args.scene,
@@ -358,6 +411,9 @@ def run_cli(args, door, nodes=None) -> int:
         snapshot=args.snapshot,
         nodes=nodes,
         warn=lambda line: print(f"dora-bt: {line}", file=sys.stderr),
+        live=live if live.live else None,
+        pace=pace,
+        groot=getattr(args, "groot", None),
     )
     if sys.stderr.isatty() and not args.json:
         sys.stderr.write("\n")
@@ -371,4 +427,16 @@ def run_cli(args, door, nodes=None) -> int:
         )
         if outcome["recording"]:
             print(f"recording: {outcome['recording']}  (open with: rerun {outcome['recording']})")
+    if live.serve_web:
+        _hold_web_viewer(outcome)
     return 0 if outcome["status"] == "SUCCESS" else 1
+
+
+def _hold_web_viewer(outcome: dict) -> None:
+    """The web viewer's server lives in this process: keep it up until Ctrl-C."""
+    print(f"the web viewer stays up at {outcome.get('web_viewer')} until Ctrl-C", file=sys.stderr, flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass

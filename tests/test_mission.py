@@ -53,24 +53,41 @@ def test_recording_has_every_tick_and_the_entities(mission):
         "/world/ur_forearm_link",
         "/world/door0_leaf",
         "/world/camera/image",
+        "/world/camera_live/image",
         "/world/camera_depth/depth",
         "/tree/graph",
-        "/events",
-        "/plots/door_angle_deg",
-        "/plots/radial_force_n",
+        "/tree/text",
+        "/events/mission",
+        "/summary",
+        "/plots/angle/door_deg",
+        "/plots/force/radial_n",
+        "/plots/force/limit_n",
+        "/plots/hinge/error_m",
+        "/plots/speed/base_m_s",
         "/world/hand/v_ref",
         "/world/hand/v_ref_no_feedback",
         "/world/estimate/door",
         "/world/truth/door",
     ):
         assert entity in ticks_of, f"{entity} missing"
-    # Every tick is there, on per-tick series and on the tree's state lanes.
-    assert ticks_of["/plots/door_angle_deg"] == set(range(out["ticks"]))
-    assert ticks_of["/world/base"] == set(range(out["ticks"]))
+    ticks = out["ticks"]
+    # Every tick is there, on per-tick series, on the wrist camera's pose and on the tree's
+    # state lanes, which get one closing row after the last tick.
+    assert ticks_of["/plots/angle/door_deg"] == set(range(ticks))
+    assert ticks_of["/world/base"] == set(range(ticks))
+    assert ticks_of["/world/camera_live"] >= set(range(ticks))
     lanes = [p for p in ticks_of if p.startswith("/tree/state/")]
-    assert len(lanes) >= 10
+    assert len(lanes) >= 10 and all(ticks in ticks_of[p] for p in lanes)
+    # The live wrist camera is a stream over the whole run (perception took only a few frames).
+    live = sorted(ticks_of["/world/camera_live/image"])
+    assert len(live) >= 5 and live[0] == 0 and live[-1] > 0.8 * ticks
+    assert len(live) > len(ticks_of["/world/camera/image"])
+    # Blackboard entities are named by their keys.
+    board = {p for p in ticks_of if p.startswith("/tree/blackboard/")}
+    assert "/tree/blackboard/door" in board and "/tree/blackboard/FirstAttempt/target" in board
+    assert not [p for p in board if "-" in p.rsplit("/", 1)[-1]]  # no py_trees UUIDs
     # The door angle series ends open.
-    angles = _scalars(rrd, "/plots/door_angle_deg")
+    angles = _scalars(rrd, "/plots/angle/door_deg")
     assert angles[-1] >= 90.0 and angles[0] < 1.0
 
 

@@ -94,7 +94,7 @@ def test_a_failing_test_leaves_a_readable_recording_and_its_rerun_command(tmp_pa
     rrds = sorted(out.glob("*.rrd"))
     assert len(rrds) == 2  # NavigateToHandle, then the knock that failed
     entities = {str(chunk.entity_path) for chunk in rr.chunk.RrdReader(str(rrds[-1])).stream()}
-    assert {"/world/base", "/events", "/tree/state/KnockBeforeOpening"} <= entities
+    assert {"/world/base", "/events/KnockBeforeOpening", "/tree/state/KnockBeforeOpening", "/summary"} <= entities
     note = rrds[-1].with_suffix(".txt").read_text()
     assert "python -m pytest tests/test_knock.py::test_demo_a_failing_knock_leaves_a_recording" in note
     assert "'status': 'FAILURE'" in note and str(rrds[-1]) in note

@@ -269,6 +269,8 @@ class Loader:
         node.bt_path = path
         node.bt_uid = uid
         node.bt_source = f"{element.file}:{element.line}"
+        node.bt_tag = element.tag  # as written: "Sequence", "SubTree", "Action" (with an ID), ...
+        node.bt_attributes = dict(element.attrib)  # as written in the XML
         node.bt_context = self.context
         node.bt_scope = scope
         if conditions:

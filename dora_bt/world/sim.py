@@ -279,6 +279,13 @@ class World:
             self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         return self._renderer
 
+    def preview(self, width: int = 320, height: int = 240) -> np.ndarray:
+        """The wrist camera's view, small and noise-free (H,W,3 uint8): for people watching a
+        recording, not a sensor (behaviours take frames with ``robot.rgbd()``)."""
+        renderer = self.renderer()  # the camera's own: a second GL context costs more in switches than it saves
+        renderer.update_scene(self.data, camera=self._cam)
+        return cv2.resize(renderer.render(), (width, height), interpolation=cv2.INTER_AREA)
+
     def render_camera(self) -> tuple[np.ndarray, np.ndarray]:
         """True (noise-free) RGB (H,W,3 uint8) and depth (H,W float32, m) of the wrist camera."""
         r = self.renderer()

@@ -1,0 +1,166 @@
+"""Watching a mission as users do: ``dora-bt run --groot`` with a real Groot2 client
+(btview), ``--connect`` to a real Rerun server, ``--serve-web`` in a real browser
+(headless Chromium), and ``--realtime``/``--pace``. Each run is a subprocess of the CLI."""
+
+import json
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rerun as rr
+
+DORA = [sys.executable, "-m", "dora_bt.cli"]
+
+
+def free_port(pair: bool = False) -> int:
+    for _ in range(50):
+        with socket.socket() as a:
+            a.bind(("127.0.0.1", 0))
+            port = a.getsockname()[1]
+            if not pair:
+                return port
+            with socket.socket() as b:
+                try:
+                    b.bind(("127.0.0.1", port + 1))
+                    return port
+                except OSError:
+                    continue
+    raise RuntimeError("no free port")
+
+
+def lanes(rrd: Path) -> dict[str, set[str]]:
+    """Every state a node's lane took in a recording: node path -> {status names}."""
+    states: dict[str, set[str]] = {}
+    for chunk in rr.chunk.RrdReader(str(rrd)).stream():
+        path = str(chunk.entity_path)
+        if not path.startswith("/tree/state/"):
+            continue
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if name.endswith(":state"):
+                for value in batch.column(name).to_pylist():
+                    if value:
+                        states.setdefault(path[len("/tree/state/"):], set()).update(value)
+    return states
+
+
+def test_groot2_client_follows_a_live_mission(tmp_path):
+    zmq = pytest.importorskip("zmq", reason="pyzmq (dora-bt[groot]) is not installed")  # noqa: F841
+    btview = pytest.importorskip("btview.client", reason="btview (a Groot2 client) is not installed")
+    from btview.model import NodeStatus
+
+    port = free_port(pair=True)
+    rrd = tmp_path / "groot.rrd"
+    run = subprocess.Popen([*DORA, "run", "--groot", str(port), "--pace", "3", "--time-limit", "12", "--record", str(rrd),
+                            "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        client = btview.Groot2Client("127.0.0.1", port, timeout_ms=500)
+        deadline, model = time.monotonic() + 60, None
+        while model is None and time.monotonic() < deadline:
+            try:
+                model = client.fetch_tree()
+            except Exception:
+                time.sleep(0.2)
+        assert model is not None, "no FULLTREE reply"
+        names = {n.uid: n.name for root in model.roots for n in root.walk()}
+        assert {"DetectDoor", "NavigateToDoor", "AdaptiveOpen", "Mission"} <= set(names.values())
+        polls = []
+        while run.poll() is None and time.monotonic() < deadline:
+            try:
+                polls.append({names[uid]: (s.previous if s.status is NodeStatus.IDLE and s.previous else s.status)
+                              for uid, s in client.poll().statuses.items() if uid in names})
+            except Exception:
+                break
+            time.sleep(0.25)
+        client.close()
+    finally:
+        out, err = run.communicate(timeout=120)
+    assert run.returncode in (0, 1), err
+    # at least two updates in which some node changed status
+    changes = [i for i in range(1, len(polls)) if polls[i] != polls[i - 1]]
+    assert len(changes) >= 2, polls
+    # ... and every non-idle status the client saw is one the run's own recording shows for that node
+    recorded = lanes(rrd)
+    by_name: dict[str, set[str]] = {}
+    for path, states in recorded.items():
+        by_name.setdefault(path.rsplit("/", 1)[-1], set()).update(states)
+    # (an idle node counts with the status it had before: "was SUCCESS")
+    seen = {(name, status.name) for poll in polls for name, status in poll.items() if status is not NodeStatus.IDLE}
+    assert ("NavigateToDoor", "RUNNING") in seen and ("Mission", "RUNNING") in seen, seen
+    for name, status in seen:
+        assert status in by_name.get(name, set()), (name, status, by_name.get(name))
+    assert json.loads(out)["ticks"] > 0
+
+
+def test_connect_streams_to_a_running_rerun_server(tmp_path):
+    port = free_port()
+    received = tmp_path / "received.rrd"
+    server = subprocess.Popen(["rerun", "--port", str(port), "--save", str(received)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(3)
+        run = subprocess.run([*DORA, "run", "--connect", f"rerun+http://127.0.0.1:{port}/proxy", "--no-record",
+                              "--time-limit", "4", "--json"], capture_output=True, text=True, timeout=300)
+        assert run.returncode == 1, run.stderr  # TIME_LIMIT
+        time.sleep(2)
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+    assert received.is_file()
+    entities = {str(chunk.entity_path) for chunk in rr.chunk.RrdReader(str(received)).stream()}
+    assert {"/world/base", "/world/camera_live/image", "/tree/text", "/plots/angle/door_deg", "/summary"} <= entities
+
+
+def test_pace_holds_simulated_time_to_wall_time():
+    out = []
+    for flags in (["--realtime"], ["--pace", "2"]):
+        run = subprocess.run([*DORA, "run", *flags, "--no-record", "--time-limit", "3", "--json"],
+                             capture_output=True, text=True, timeout=300)
+        out.append(json.loads(run.stdout))
+    realtime, pace2 = out
+    assert realtime["sim_time_s"] / realtime["wall_time_s"] == pytest.approx(1.0, abs=0.1)
+    assert pace2["sim_time_s"] / pace2["wall_time_s"] == pytest.approx(2.0, abs=0.25)
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None, reason="Debian's chromium is not installed (apt-get install chromium)")
+def test_serve_web_shows_the_mission_in_a_browser(tmp_path):
+    playwright = pytest.importorskip("playwright.sync_api", reason="playwright (the browser driver) is not installed")
+    port = free_port()
+    run = subprocess.Popen([*DORA, "run", "--serve-web", str(port), "--time-limit", "20"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = None
+        deadline = time.monotonic() + 120
+        while url is None and time.monotonic() < deadline:
+            line = run.stderr.readline()
+            if "web viewer stays up at" in line:
+                url = line.split(" at ", 1)[1].split(" until")[0]
+        assert url, "the run did not say where its web viewer is"
+        logs = []
+        with playwright.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=shutil.which("chromium"), headless=True, args=[
+                "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist",
+                "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update",
+                "--disable-sync"])
+            page = browser.new_page(viewport={"width": 1600, "height": 1000})
+            page.on("console", lambda message: logs.append(message.text))
+            page.goto(url)
+            page.wait_for_timeout(30000)
+            shot = tmp_path / "web.png"
+            page.screenshot(path=str(shot))
+            browser.close()
+    finally:
+        run.terminate()
+        run.wait(timeout=30)
+    assert not [line for line in logs if "Data source failed" in line], logs[-5:]
+    import cv2
+
+    image = cv2.imread(str(shot))
+    b, g, r = (image[..., k].astype(int) for k in range(3))
+    green = np.mean((g > r + 40) & (g > b + 40))  # the node lanes' SUCCESS and the tree's colours
+    assert green > 0.005, f"the page shows no recording (green fraction {green:.4f})"

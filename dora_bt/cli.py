@@ -137,6 +137,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--time-limit", type=float, default=None, help="simulated seconds (default: 240)")
     run.add_argument("--snapshot", default=None, metavar="PNG", help="write overview pictures of the start, grasp and end")
     nodes_arg(run)
+    dev = run.add_argument_group("developing a tree")
+    dev.add_argument("--watch", action="store_true", help="rerun whenever the tree file (or a --nodes module) is saved")
+    dev.add_argument("--from", dest="from_node", default=None, metavar="NODE",
+                     help="with --watch: reruns start from a checkpoint taken when NODE (a name or path) first started")
     run.set_defaults(func=cmd_run)
 
     ck = sub.add_parser("check", help="check a tree without simulating: file:line: problems; exit 2 on an error")

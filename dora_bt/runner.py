@@ -143,16 +143,20 @@ def make_world(scene: str = "workshop", door=None, start: Start = Start(), seed:
 
 def execute(root, world, *, time_limit: float | None = None, record: str | Path | None = None,
             progress: bool = False, snapshot: str | Path | None = None, handlers: list | None = None,
-            events: "TickEvents | None" = None, live=None, pace: float | None = None) -> dict:
+            events: "TickEvents | None" = None, live=None, pace: float | None = None,
+            recording_id: str | None = None, pre_tick=None) -> dict:
     """Tick a loaded tree in ``world`` until it ends or ``time_limit`` (s of simulated time)
     passes; return the outcome (``dora-bt run --json``'s object). ``handlers`` run after
-    every tick, after the recorder (``events``: the TickEvents they read, if any). The
+    every tick, after the recorder (``events``: the TickEvents they read, if any), and
+    ``pre_tick`` before every tick; ``recording_id`` names the recording in a viewer. The
     recording is written to ``<record>.part`` and renamed only when the run ends normally.
     The world stays open."""
     from .recording import Recorder, Sinks
 
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup(robot=world.robot)
+    if pre_tick is not None:
+        tree.add_pre_tick_handler(pre_tick)
     limit = time_limit or DEFAULT_TIME_LIMIT
     events = events if events is not None else TickEvents()
     peak_angle = PeakDoorAngle(world)
@@ -168,7 +172,7 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
         part = record.with_name(record.name + ".part")
     if record is not None or live is not None:
         sinks = dataclasses.replace(live, path=part) if live is not None else Sinks(path=part)
-        recorder = Recorder(sinks, world, events=events, tree_path=getattr(root, "source", None))
+        recorder = Recorder(sinks, world, events=events, tree_path=getattr(root, "source", None), recording_id=recording_id)
         post_tick.append(recorder)
     if progress:
         post_tick.append(Progress(world))
@@ -392,6 +396,12 @@ def run_cli(args, door, nodes=None) -> int:
     pace = 1.0 if getattr(args, "realtime", False) else getattr(args, "pace", None)
     if pace is not None and not pace > 0:
         raise InvalidSpec("--pace", "value", pace, "a number > 0 (times real time)")
+    if getattr(args, "from_node", None) and not getattr(args, "watch", False):
+        raise DoraError("--from NODE starts reruns from a checkpoint: it needs --watch")
+    if getattr(args, "watch", False):
+        from .watch import watch
+
+        return watch(args, door, start, live if live.live else None, pace)
     record = None
     if args.record:
         record = Path(args.record)

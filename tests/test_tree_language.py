@@ -340,3 +340,23 @@ def test_the_dora_nodes_list_names_every_dora_bt_behaviour():
                and hasattr(obj, "INPUT_PORTS") and name != "RobotBehaviour"}
     assert set(DORA_NODES) == defined
     assert set(dora_nodes()) == defined
+
+
+def test_replay_to_picks_a_fresh_tree_up_at_a_node():
+    from dora_bt.bt.runtime import replay_to
+
+    Wait.halts = 0
+    xml = tree_xml('<Sequence><Script name="A" code="a := 1"/><Fallback name="F"><AlwaysFailure name="X"/>'
+                   '<Wait name="B"/></Fallback><Script name="C" code="c := 1"/></Sequence>')
+    root = load_tree(xml, NODES)
+    results = {"A": Status.SUCCESS, "X": Status.FAILURE}
+    assert sorted(replay_to(root, "B", results)) == ["A", "X"]
+    tree = py_trees.trees.BehaviourTree(root)
+    tree.tick()
+    storage = py_trees.blackboard.Blackboard.storage
+    assert "/a" not in storage  # A was not run again: it returned its recorded SUCCESS
+    b = next(n for n in root.iterate() if n.name == "B")
+    assert b.status == Status.RUNNING
+    tree.tick()
+    tree.tick()  # Wait runs three ticks
+    assert root.status == Status.SUCCESS and storage["/c"] == 1

@@ -100,7 +100,8 @@ def test_groot2_client_follows_a_live_mission(tmp_path):
 def test_connect_streams_to_a_running_rerun_server(tmp_path):
     port = free_port()
     received = tmp_path / "received.rrd"
-    server = subprocess.Popen(["rerun", "--port", str(port), "--save", str(received)],
+    rerun_cli = Path(sys.executable).parent / "rerun"  # the viewer rerun-sdk installs beside this Python
+    server = subprocess.Popen([str(rerun_cli), "--port", str(port), "--save", str(received)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(3)
@@ -164,3 +165,34 @@ def test_serve_web_shows_the_mission_in_a_browser(tmp_path):
     b, g, r = (image[..., k].astype(int) for k in range(3))
     green = np.mean((g > r + 40) & (g > b + 40))  # the node lanes' SUCCESS and the tree's colours
     assert green > 0.005, f"the page shows no recording (green fraction {green:.4f})"
+
+
+def test_watch_reruns_from_a_checkpoint_and_keeps_the_last_good_tree(tmp_path):
+    from dora_bt.tree import DEFAULT_TREE
+
+    tree = tmp_path / "tree.xml"
+    tree.write_text(DEFAULT_TREE.read_text())
+    run = subprocess.Popen([*DORA, "run", str(tree), "--watch", "--from", "Grasp", "--no-record", "--json"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = json.loads(run.stdout.readline())
+        assert first["run"] == 1 and first["status"] == "SUCCESS" and first["door_opened"]
+        assert first["from_checkpoint"]["node"] == "FirstAttempt/Grasp"
+        # the user edits the opening: only 60 degrees
+        tree.write_text(tree.read_text().replace('force_limit="80"/>', 'force_limit="80" target_angle_deg="60"/>'))
+        second = json.loads(run.stdout.readline())
+        assert second["run"] == 2 and second["status"] == "SUCCESS"
+        assert 55.0 < second["max_door_angle_deg"] < 75.0  # the edit took
+        replayed = second["from_checkpoint"]["replayed"]
+        assert {"FindDoor", "NavigateToDoor", "FirstAttempt/ApproachHandle"} <= set(replayed)  # not driven again
+        assert second["wall_time_s"] < first["wall_time_s"]
+        # a tree that does not load: one error line, and the last good tree stays
+        tree.write_text('<root BTCPP_format="4"><BehaviorTree')
+        deadline = time.monotonic() + 30
+        line = ""
+        while "does not" not in line and "malformed" not in line and time.monotonic() < deadline:
+            line = run.stderr.readline()
+        assert "malformed XML" in line and "the last good tree stays" in line
+    finally:
+        run.terminate()
+        run.wait(timeout=30)

@@ -226,3 +226,22 @@ def test_whole_body_ik_moves_the_base_along_its_heading_only(world):
     assert np.linalg.norm(reached[:3, 3] - target[:3, 3]) < 5e-3
     assert np.linalg.norm(world.robot.odometry().xy - start.xy) > 0.3  # the base did move
     assert worst_slip <= 0.01
+
+
+def test_a_saved_state_replays_exactly():
+    w = World(build_scene("workshop"), seed=5)
+    w.reset()
+    w.robot.command_base(0.4, 0.3)
+    w.robot.command_gripper(0.02, force=15.0)
+    w.step(1.0)
+    state = w.save_state()
+    w.step(1.5)
+    after = (w.data.qpos.copy(), w.robot.wrench().force.copy(), w.time)
+    w.robot.command_base(-0.5, 0.0)  # a different future, then back to the checkpoint
+    w.step(0.5)
+    w.restore_state(state)
+    assert w.time == pytest.approx(state.time)
+    w.step(1.5)
+    np.testing.assert_array_equal(w.data.qpos, after[0])
+    np.testing.assert_array_equal(w.robot.wrench().force, after[1])  # the noise generator came back too
+    w.close()

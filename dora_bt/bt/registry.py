@@ -111,14 +111,16 @@ def _is_node_class(obj, module_name: str) -> bool:
     return not issubclass(obj, BtNode)
 
 
-def load_node_module(spec: str) -> dict[str, type]:
+def load_node_module(spec: str, fresh: bool = False) -> dict[str, type]:
     """The nodes a user module defines: ``FILE.py``, a package's folder, or ``package.module``.
 
     A module may list them in ``NODES`` (a dict of XML ID -> class, or a list of classes);
     otherwise every py_trees behaviour class defined in it (not imported into it, not
-    starting with ``_``) is a node under its class name. Raises NodeModuleError with one
-    line that says what went wrong, and where."""
+    starting with ``_``) is a node under its class name. ``fresh`` imports it again (its
+    files changed). Raises NodeModuleError with one line that says what went wrong, and where."""
     path = Path(spec)
+    if fresh:
+        _forget(spec, path)
     try:
         if spec.endswith(".py") or path.is_file():
             if not path.is_file():
@@ -152,6 +154,37 @@ def load_node_module(spec: str) -> dict[str, type]:
         if not (inspect.isclass(cls) and issubclass(cls, py_trees.behaviour.Behaviour)):
             raise NodeModuleError(f"--nodes {spec}: NODES[{name!r}] is not a py_trees behaviour class")
     return nodes
+
+
+def _forget(spec: str, path: Path) -> None:
+    """Drop a user module (and its submodules) from ``sys.modules``, so that it is imported anew."""
+    if spec.endswith(".py") or path.is_file():
+        prefix = f"dora_bt_user_nodes.{path.stem}_"
+    elif path.is_dir():
+        prefix = path.resolve().name
+    else:
+        prefix = spec.split(".")[0]
+    for name in [n for n in sys.modules if n == prefix or n.startswith(prefix + ".") or
+                 (prefix.startswith("dora_bt_user_nodes.") and n.startswith(prefix))]:
+        del sys.modules[name]
+
+
+def node_module_files(specs: list[str] | None) -> list[Path]:
+    """The source files of the ``--nodes`` modules (to watch for changes)."""
+    files: list[Path] = []
+    for spec in specs or []:
+        path = Path(spec)
+        if spec.endswith(".py") or path.is_file():
+            files.append(path)
+        elif path.is_dir():
+            files += sorted(path.rglob("*.py"))
+        else:
+            module = sys.modules.get(spec)
+            source = getattr(module, "__file__", None)
+            if source:
+                source = Path(source)
+                files += sorted(source.parent.rglob("*.py")) if source.name == "__init__.py" else [source]
+    return files
 
 
 def _import_path(name: str, path: Path, package_dir: Path | None = None):
@@ -189,13 +222,13 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}{where}"
 
 
-def load_node_modules(specs: list[str] | None) -> tuple[dict[str, type], dict[str, str]]:
+def load_node_modules(specs: list[str] | None, fresh: bool = False) -> tuple[dict[str, type], dict[str, str]]:
     """All nodes of the ``--nodes`` modules, and where each came from; a name defined in
     two modules is an error."""
     nodes: dict[str, type] = {}
     origins: dict[str, str] = {}
     for spec in specs or []:
-        for name, cls in load_node_module(spec).items():
+        for name, cls in load_node_module(spec, fresh).items():
             if name in nodes and nodes[name] is not cls:
                 raise NodeModuleError(f"node {name!r} is defined both in {origins[name]} and in {spec}")
             nodes[name] = cls

@@ -276,6 +276,12 @@ def execute_tick(node) -> Iterator[py_trees.behaviour.Behaviour]:
     """Tick ``node`` as BehaviorTree.CPP's ``executeTick`` does; a generator (it yields the
     nodes ticked, for py_trees' visitors) whose return value is the node's result:
     SUCCESS, FAILURE, RUNNING or :data:`SKIPPED` (``result = yield from execute_tick(child)``)."""
+    forced = getattr(node, "bt_forced", None)
+    if forced is not None:  # replaying a checkpoint: the node already returned this (see replay_to)
+        node.bt_forced = None
+        node.status = forced
+        node.bt_last = (forced, _context_tick(node))
+        return forced
     conditions: Conditions | None = getattr(node, "bt_conditions", None)
     result = conditions.pre(node) if conditions is not None else None
     if result is None:
@@ -295,6 +301,29 @@ def execute_tick(node) -> Iterator[py_trees.behaviour.Behaviour]:
         node.status = result
     node.bt_last = (result, _context_tick(node))  # what it returned, and in which tick
     return result
+
+
+def replay_to(root, path: str, results: dict[str, Result]) -> list[str]:
+    """Make a fresh tree pick up where an earlier run of it was when node ``path`` started:
+    every child of ``path``'s ancestors that comes before the branch leading to it, and
+    had completed then (``results``: node path -> what it returned), returns that result
+    at its next tick without running (its outputs come back with the blackboard). The
+    ancestors run as usual. Returns the paths of the nodes so set; raises KeyError if
+    ``path`` is not in this tree."""
+    nodes = {getattr(n, "bt_path", None): n for n in root.iterate()}
+    target = nodes[path]
+    forced = []
+    child, parent = target, target.parent
+    while parent is not None:
+        for sibling in parent.children:
+            if sibling is child:
+                break
+            result = results.get(getattr(sibling, "bt_path", None))
+            if completed(result):
+                sibling.bt_forced = result
+                forced.append(sibling.bt_path)
+        child, parent = parent, parent.parent
+    return forced
 
 
 def preorder(node) -> Iterator[py_trees.behaviour.Behaviour]:

@@ -132,6 +132,18 @@ class ArmIK:
         self.posture_task.set_target(q)
         self._whole_body_since = None
 
+    def state(self) -> tuple:
+        """What the solver carries from one solve to the next (its posture targets)."""
+        since = None if self._whole_body_since is None else self._whole_body_since.copy()
+        return self._posture_home.copy(), since
+
+    def set_state(self, state: tuple) -> None:
+        home, since = state
+        self.set_posture(home)
+        if since is not None:
+            self._whole_body_since = since.copy()
+            self.posture_task.set_target(since)
+
     def solve(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool) -> np.ndarray:
         """Joint velocity (nv,) that moves the hand towards ``T_world_hand`` over ``dt`` s."""
         q = self._clip(q)

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import copy
+
 import cv2
 import mujoco
 import numpy as np
@@ -88,6 +90,22 @@ class SensorNoise:
     @classmethod
     def off(cls) -> "SensorNoise":
         return cls(depth=False, ft=False)
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """A checkpoint of a :class:`World` (see :meth:`World.save_state`)."""
+
+    physics: np.ndarray
+    controllers: dict
+    ik: tuple
+    rng: dict
+    gripper_range: np.ndarray
+    last_frame: object = None
+
+    @property
+    def time(self) -> float:
+        return float(self.physics[0])  # mjSTATE_TIME comes first
 
 
 class World:
@@ -176,6 +194,44 @@ class World:
     @property
     def time(self) -> float:
         return float(self.data.time)
+
+    # -- checkpoints ----------------------------------------------------------------
+    _CONTROLLER_STATE = ("q_cmd", "base", "_mode", "_hand_goal", "_hand_setpoint", "_whole_body", "_controller",
+                         "_joint_goal", "_ik_idle", "_since_control", "_ft_bias")
+
+    def save_state(self) -> "WorldState":
+        """The whole world at this instant: the physics (MuJoCo's ``mj_getState``, its full
+        integration state), the robot's controllers, the IK's posture targets, the sensors'
+        noise generator, and the model fields the robot writes (the gripper's force range)."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, physics, spec)
+        keep = {id(self): self, id(self.robot): self.robot, id(self.model): self.model, id(self.data): self.data,
+                id(self.truth): self.truth}  # a running hand controller points at the robot: share it, copy the rest
+        controllers = copy.deepcopy({name: getattr(self, name) for name in self._CONTROLLER_STATE}, keep)
+        return WorldState(
+            physics=physics,
+            controllers=controllers,
+            ik=self.ik.state(),
+            rng=copy.deepcopy(self.rng.bit_generator.state),
+            gripper_range=self.model.actuator_forcerange[self._gripper_act].copy(),
+            last_frame=self.robot.last_frame,
+        )
+
+    def restore_state(self, state: "WorldState") -> None:
+        """Put the world back as :meth:`save_state` found it (a state of this world's model)."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        mujoco.mj_setState(self.model, self.data, state.physics, spec)
+        keep = {id(self): self, id(self.robot): self.robot, id(self.model): self.model, id(self.data): self.data,
+                id(self.truth): self.truth}
+        for name, value in copy.deepcopy(state.controllers, keep).items():
+            setattr(self, name, value)
+        self.ik.set_state(state.ik)
+        self.rng.bit_generator.state = copy.deepcopy(state.rng)
+        self.model.actuator_forcerange[self._gripper_act] = state.gripper_range
+        self.robot.last_frame = state.last_frame
+        self.truth._cache = None
+        mujoco.mj_forward(self.model, self.data)
 
     # -- stepping ----------------------------------------------------------------
     def step(self, dt: float) -> None:

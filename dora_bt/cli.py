@@ -155,12 +155,13 @@ def build_parser() -> argparse.ArgumentParser:
     sc.set_defaults(func=cmd_scene)
 
     b = sub.add_parser("bench", help="benchmarks that print figures")
-    b.add_argument("name", choices=["sim", "pose-grid", "hinge-offset", "doors", "tree"], help="which benchmark")
+    b.add_argument("name", choices=["sim", "pose-grid", "hinge-offset", "doors", "tree", "recording"], help="which benchmark")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--out", default="bench-out", help="folder for CSV/PNG outputs")
     b.add_argument("--quick", action="store_true", help="a smaller grid (for a first look)")
     b.add_argument("--seeds", type=int, default=20, help="doors: number of random seeds")
     b.add_argument("--first-seed", type=int, default=0, help="doors: the first seed")
+    b.add_argument("--runs", type=int, default=None, help="recording: missions with and without a recording (default 5)")
     b.set_defaults(func=cmd_bench)
 
     n = sub.add_parser("nodes", help="print the Groot2 TreeNodesModel of dora-bt's (and --nodes) behaviours")

@@ -199,6 +199,8 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
             snapshots.write(snapshot, outcome)
         if recorder is not None:
             recorder.event(f"mission {outcome['status']}: {outcome['reason']}")
+            outcome["recording_cost_s"] = round(recorder.cost_s, 3)  # wall time the recorder took
+            outcome["live_frames"] = recorder.live_frames
             recorder.close(outcome)
             if part is not None:
                 part.replace(record)

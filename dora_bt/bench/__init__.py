@@ -16,6 +16,8 @@ def main(args) -> int:
         from .doors import run
     elif args.name == "tree":
         from .tree import run
+    elif args.name == "recording":
+        from .recording import run
     else:  # argparse's choices make this unreachable from the CLI
         raise DoraError(f"unknown benchmark {args.name!r}")
     return run(args)

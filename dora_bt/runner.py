@@ -403,6 +403,11 @@ def run_cli(args, door, nodes=None) -> int:
     if getattr(args, "watch", False):
         from .watch import watch
 
+        for flag, given in (("--serve-web", live.serve_web), ("--groot", getattr(args, "groot", None) is not None),
+                            ("--snapshot", args.snapshot is not None)):
+            if given:
+                raise DoraError(f"--watch does not combine with {flag} yet (each rerun would need its own server or file)")
+
         return watch(args, door, start, live if live.live else None, pace)
     record = None
     if args.record:

@@ -12,12 +12,12 @@ import sys
 from .errors import DoraError, InvalidSpec
 
 
-def _key_values(items: list[str] | None) -> dict[str, str]:
+def _key_values(items: list[str] | None, flag: str = "--door") -> dict[str, str]:
     out = {}
     for item in items or []:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise InvalidSpec("--door", "value", item, "key=value")
+            raise InvalidSpec(flag, "value", item, "key=value")
         out[key.strip()] = value.strip()
     return out
 
@@ -27,6 +27,18 @@ def _door_spec(args):
 
     overrides = _key_values(args.door)
     return DoorSpec().with_overrides(overrides) if overrides else None
+
+
+def _world_options(args):
+    """``--look``, ``--noise`` and ``--fault`` as a DoorLook, a SensorNoise and Faults."""
+    from .world import DoorLook, SensorNoise
+    from .world.faults import parse_fault
+
+    look = _key_values(getattr(args, "look", None), "--look")
+    noise = _key_values(getattr(args, "noise", None), "--noise")
+    return (DoorLook().with_overrides(look) if look else None,
+            SensorNoise().with_overrides(noise) if noise else None,
+            tuple(parse_fault(text) for text in getattr(args, "fault", None) or ()))
 
 
 def cmd_scene(args) -> int:
@@ -53,8 +65,9 @@ def cmd_run(args) -> int:
     from .runner import run_cli
 
     door = _door_spec(args)
+    look, noise, faults = _world_options(args)
     nodes, _origins = _user_nodes(args)
-    return run_cli(args, door=door, nodes=nodes)
+    return run_cli(args, door=door, nodes=nodes, look=look, noise=noise, faults=faults)
 
 
 def cmd_nodes(args) -> int:
@@ -92,6 +105,8 @@ def seed(text: str) -> int:
 
 
 DEFAULT_VIEWER = "rerun+http://127.0.0.1:9876/proxy"  # a Rerun Viewer's own gRPC server
+FAULT_NAMES = ("camera_blackout", "depth_dropout", "ft_bias_step", "ft_spikes", "ft_dead", "grasp_slip", "locked_door",
+               "blocked_door", "door_pushback", "wheel_slip", "path_obstacle", "stiff_lever")
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -118,6 +133,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("tree", nargs="?", default=None, help="BehaviorTree.CPP v4 XML (default trees/open_door.xml)")
     scene_args(run)
     run.add_argument("--start", default=None, metavar="D,LATERAL,HEADING", help="start: m from the door plane, m along the wall, rad")
+    run.add_argument("--look", action="append", metavar="PART=R,G,B", help="the door's colours: wall, casing, leaf, handle (repeatable)")
+    run.add_argument("--noise", action="append", metavar="FIELD=VALUE", help="a SensorNoise field, e.g. depth_k=0.02, ft=false (repeatable)")
+    run.add_argument("--fault", action="append", metavar="NAME[:KEY=VALUE,...]",
+                     help="inject a fault: " + ", ".join(FAULT_NAMES) + " (repeatable)")
     rec = run.add_mutually_exclusive_group()
     rec.add_argument("--record", default=None, metavar="PATH", help="Rerun recording path (.rrd)")
     rec.add_argument("--no-record", action="store_true", help="do not record")

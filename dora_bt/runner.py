@@ -88,6 +88,9 @@ def run_mission(
     live=None,
     pace: float | None = None,
     groot: int | None = None,
+    look=None,
+    noise=None,
+    faults=(),
 ) -> dict:
     """Run a tree to SUCCESS, FAILURE or its time limit; return the outcome as a dict.
 
@@ -96,7 +99,8 @@ def run_mission(
     ``snapshot``: a PNG to write with overview pictures of the start, the grasp and the end.
     ``live``: a :class:`dora_bt.recording.Sinks` to stream to as well; ``pace``: run at that many
     times real time (1: real time; None: as fast as possible); ``groot``: serve the Groot2
-    monitor protocol on that port (:mod:`dora_bt.groot`)."""
+    monitor protocol on that port (:mod:`dora_bt.groot`). ``look`` (a DoorLook), ``noise`` (a
+    SensorNoise) and ``faults`` (:mod:`dora_bt.world.faults`) shape the world."""
     tree_path = Path(tree_path) if tree_path is not None else DEFAULT_TREE
     py_trees.blackboard.Blackboard.storage.clear()
     root = load_tree(tree_path, nodes=nodes)
@@ -108,7 +112,7 @@ def run_mission(
 
         publisher = Groot2Publisher(root, port=groot)
     try:
-        world = make_world(scene, door=door, start=start, seed=seed)
+        world = make_world(scene, door=door, start=start, seed=seed, look=look, noise=noise, faults=faults)
         try:
             return execute(root, world, time_limit=time_limit, record=record, progress=progress, snapshot=snapshot,
                            live=live, pace=pace, handlers=[publisher] if publisher is not None else None)
@@ -121,14 +125,15 @@ def run_mission(
 
 
 def make_world(scene: str = "workshop", door=None, start: Start = Start(), seed: int | None = None, scene_obj=None,
-               noise=None):
+               noise=None, look=None, faults=()):
     """A world of ``scene`` (or of the already built ``scene_obj``) with the robot at ``start``
-    (``noise``: the sensors' :class:`~dora_bt.world.SensorNoise`, default on)."""
+    (``noise``: the sensors' :class:`~dora_bt.world.SensorNoise`, default on; ``look``: the
+    door's colours; ``faults``: what goes wrong)."""
     from .world import SensorNoise, World, build_scene
 
     if scene_obj is None:
-        scene_obj = build_scene(scene, door=door, seed=seed)
-    world = World(scene_obj, seed=seed or 0, noise=noise if noise is not None else SensorNoise())
+        scene_obj = build_scene(scene, door=door, seed=seed, look=look, faults=faults)
+    world = World(scene_obj, seed=seed or 0, noise=noise if noise is not None else SensorNoise(), faults=faults)
     pose = start_pose(world, start)
     grid = world.robot.static_map()
     i, j = grid.cell_of(pose[:2])
@@ -387,7 +392,7 @@ class Progress:
         self.stream.flush()
 
 
-def run_cli(args, door, nodes=None) -> int:
+def run_cli(args, door, nodes=None, look=None, noise=None, faults=()) -> int:
     from .recording import Sinks
 
     start = Start.parse(args.start)
@@ -431,6 +436,9 @@ def run_cli(args, door, nodes=None) -> int:
         live=live if live.live else None,
         pace=pace,
         groot=getattr(args, "groot", None),
+        look=look,
+        noise=noise,
+        faults=faults,
     )
     if sys.stderr.isatty() and not args.json:
         sys.stderr.write("\n")

@@ -144,6 +144,28 @@ class DoorLook:
     leaf: tuple = (0.55, 0.36, 0.20, 1.0)
     handle: tuple = (0.75, 0.75, 0.78, 1.0)
 
+    def __post_init__(self):
+        for part in ("wall", "casing", "leaf", "handle"):
+            rgba = tuple(float(c) for c in getattr(self, part))
+            if len(rgba) == 3:
+                rgba += (1.0,)
+            if len(rgba) != 4 or not all(0.0 <= c <= 1.0 for c in rgba):
+                raise InvalidSpec("DoorLook", part, getattr(self, part), "r,g,b (or r,g,b,a) in [0, 1]")
+            object.__setattr__(self, part, rgba)
+
+    def with_overrides(self, overrides: dict[str, str]) -> "DoorLook":
+        """A copy with parts set from strings (``--look leaf=0.5,0.3,0.2``)."""
+        parts = {f.name for f in dataclasses.fields(self)}
+        kwargs = {}
+        for key, text in overrides.items():
+            if key not in parts:
+                raise UnknownName("door look part", key, sorted(parts))
+            try:
+                kwargs[key] = tuple(float(c) for c in str(text).split(","))
+            except ValueError:
+                raise InvalidSpec("DoorLook", key, text, "r,g,b (or r,g,b,a) in [0, 1]") from None
+        return dataclasses.replace(self, **kwargs)
+
 
 @dataclass(frozen=True)
 class DoorNames:

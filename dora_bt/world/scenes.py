@@ -55,19 +55,22 @@ class Scene:
 _COMPILED: dict[tuple, Scene] = {}
 
 
-def cached_scene(name: str, door: DoorSpec | None = None, seed: int | None = None) -> Scene:
+def cached_scene(name: str, door: DoorSpec | None = None, seed: int | None = None, look: DoorLook | None = None,
+                 faults: tuple = ()) -> Scene:
     """:func:`build_scene`, compiled once per (scene, door, seed) in this process; each call
     returns the scene with a copy of the compiled model, since the robot writes some model
     fields (the gripper's force range), so that nothing is shared between two worlds."""
-    key = (name, door, seed)
+    key = (name, door, seed, look, tuple(faults))
     if key not in _COMPILED:
-        _COMPILED[key] = build_scene(name, door=door, seed=seed)
+        _COMPILED[key] = build_scene(name, door=door, seed=seed, look=look, faults=faults)
     scene = _COMPILED[key]
     return dataclasses.replace(scene, model=copy.deepcopy(scene.model))
 
 
-def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None) -> Scene:
-    """Build and compile scene ``name``; ``door`` overrides the scene's (first) door."""
+def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None, look: DoorLook | None = None,
+                faults: tuple = ()) -> Scene:
+    """Build and compile scene ``name``; ``door`` overrides the scene's (first) door, ``look``
+    its colours; ``faults`` that need a body of their own (an obstacle) get it."""
     if name not in SCENES:
         raise UnknownName("scene", name, SCENES)
     rng = np.random.default_rng(seed)
@@ -87,6 +90,8 @@ def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None
         if door is None:
             specs[0] = random_door_spec(rng)
         looks[0] = random_look(rng)
+    if look is not None:
+        looks[0] = look
     _add_floor_and_lights(mj, half)
     doors = []
     # The first door is in the north wall (y = +half), the second in the south wall.

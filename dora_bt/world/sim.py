@@ -18,12 +18,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import copy
+import dataclasses
 
 import cv2
 import mujoco
 import numpy as np
 
-from ..errors import DoraError
+from ..errors import DoraError, InvalidSpec, UnknownName
 from ..interface import (
     BaseOdometry,
     CameraIntrinsics,
@@ -91,6 +92,35 @@ class SensorNoise:
     def off(cls) -> "SensorNoise":
         return cls(depth=False, ft=False)
 
+    def with_overrides(self, overrides: dict[str, str]) -> "SensorNoise":
+        """A copy with fields set from strings (``--noise depth_k=0.02 --noise ft=false``)."""
+        kwargs = {}
+        for f in dataclasses.fields(self):
+            if f.name not in overrides:
+                continue
+            text = str(overrides[f.name])
+            current = getattr(self, f.name)
+            try:
+                if isinstance(current, bool):
+                    if text.lower() not in ("true", "false", "1", "0"):
+                        raise ValueError
+                    kwargs[f.name] = text.lower() in ("true", "1")
+                elif isinstance(current, tuple):
+                    kwargs[f.name] = tuple(float(v) for v in text.split(","))
+                else:
+                    kwargs[f.name] = float(text)
+                    if kwargs[f.name] < 0:
+                        raise ValueError
+            except ValueError:
+                raise InvalidSpec("SensorNoise", f.name, text, f"like {current!r} (>= 0)") from None
+        unknown = set(overrides) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise UnknownName("sensor noise field", sorted(unknown)[0], [f.name for f in dataclasses.fields(self)])
+        return dataclasses.replace(self, **kwargs)
+
+
+IMPLEMENTED_FAULTS: set[str] = set()  # the faults World simulates so far
+
 
 @dataclass(frozen=True)
 class WorldState:
@@ -111,8 +141,13 @@ class WorldState:
 class World:
     """Physics + sensors + servos of one scene. See the module docstring."""
 
-    def __init__(self, scene: Scene, *, noise: SensorNoise = SensorNoise(), seed: int = 0, control_rate: float = 100.0):
+    def __init__(self, scene: Scene, *, noise: SensorNoise = SensorNoise(), seed: int = 0, control_rate: float = 100.0,
+                 faults: tuple = ()):
         self.scene = scene
+        self.faults = tuple(faults)  # dora_bt.world.faults: what goes wrong in this world
+        for fault in self.faults:
+            if fault.name not in IMPLEMENTED_FAULTS:
+                raise DoraError(f"fault {fault.name} is not simulated yet")
         self.model = scene.model
         self.data = mujoco.MjData(self.model)
         self.noise = noise

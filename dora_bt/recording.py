@@ -163,6 +163,8 @@ class Recorder:
     ``world`` is the simulated world; ``sinks`` where the recording goes (a plain path
     means a file); ``tree_path`` is named in the summary."""
 
+    timing_part = "recording"  # what a timed tick loop charges this handler's calls to
+
     def __init__(self, sinks: Sinks | str | Path, world: Any, application_id: str = "dora-bt", events=None,
                  tree_path: str | Path | None = None, recording_id: str | None = None):
         from .world.sim import body_names, body_poses, geom_visuals

@@ -197,7 +197,8 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
     if pacer is not None:
         pacer.start()
     try:
-        status = tick_until_done(tree, world.robot, limit, post_tick=post_tick, tick_dt=TICK_DT)
+        status = tick_until_done(tree, world.robot, limit, post_tick=post_tick, tick_dt=TICK_DT,
+                                 timing=getattr(world, "timing", None))
         wall = time.perf_counter() - wall0
         outcome = _outcome(tree, world, status, wall, record, limit, float(np.rad2deg(peak_angle.value)))
         if snapshots is not None:

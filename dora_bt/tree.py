@@ -149,10 +149,17 @@ def tick_until_done(
     time_limit: float,
     post_tick: list[Callable[[py_trees.trees.BehaviourTree], None]] = (),
     tick_dt: float = TICK_DT,
+    timing=None,
 ) -> py_trees.common.Status:
     """Tick ``tree`` every ``tick_dt`` s of robot time until it leaves RUNNING or
     ``time_limit`` s pass (the tree is then halted and the robot stopped).
-    Returns the root's last status: RUNNING means the time limit was reached."""
+    Returns the root's last status: RUNNING means the time limit was reached.
+    ``timing`` (a :class:`dora_bt.world.timing.Breakdown`) gets the loop's wall time, the
+    tree's ticks as "tree" and each handler's calls as its ``timing_part`` ("other" if none)."""
+    if timing is not None:
+        tree.tick = timing.wrap("tree", tree.tick)
+        post_tick = [timing.wrap(getattr(h, "timing_part", "other"), h) for h in post_tick]
+        timing.start()
     t_end = robot.time + time_limit
     status = py_trees.common.Status.RUNNING
     while True:
@@ -167,4 +174,7 @@ def tick_until_done(
             break
         robot.step(tick_dt)
     robot.stop()
+    if timing is not None:
+        timing.stop()
+        del tree.tick  # the class's own again
     return status

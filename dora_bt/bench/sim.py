@@ -1,18 +1,212 @@
 """``dora-bt bench sim``: cost of the simulation's parts on this machine
-(see :mod:`dora_bt.world.timing` for what each figure times)."""
+(see :mod:`dora_bt.world.timing` for what each figure times), then where one real mission's
+wall time goes.
+
+The mission is ``dora-bt run``'s default (workshop, default start and seed), run
+``--runs`` rounds (default 3), each round: physics + IK alone (the reference,
+:func:`~dora_bt.world.timing.physics_ik_realtime_factor`), the mission without a
+recording, the mission with one (to a temporary file), the reference again. Each
+mission's real-time factor (simulated s / wall s of the tick loop) is divided by the mean
+of its round's two reference factors: ``ratio_without_recording`` and
+``ratio_with_recording`` are the medians of those ratios over the rounds, so a machine
+that others load at the same time slows both sides of a ratio alike.
+
+The breakdown splits the tick loop's wall time into exclusive parts (a part nested in
+another counts only for itself): physics (mj_step), ik (mink's solve), control (the rest
+of the 100 Hz control step: hand controllers such as the adaptive law, set-points),
+rendering (the camera's 640x480 RGB and depth renders), perception (the rest of an RGB-D
+frame, its depth noise, and perception's detection, estimation, fusion and view checks),
+tree (ticking the tree: the behaviours and the tree language, perception excepted),
+recording (the Rerun recorder's per-tick handler, its live-view renders included) and
+other (what none of these took: the loop, the base's per-step set-points, the latches,
+the scoring handlers). ``background_cpu_s`` is the CPU time the process's other threads
+(Rerun's encoder and writer) took during the loop: on two shared cores it competes
+with the loop. ``recording_close_s`` is the final flush after the loop, outside its wall
+time.
+"""
 
 from __future__ import annotations
 
 import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
 
-from ..world.timing import simulation_timings
+PARTS = ("physics", "ik", "control", "rendering", "perception", "tree", "recording", "other")
+LABELS = {
+    "physics": "physics (mj_step)",
+    "ik": "IK (mink solve)",
+    "control": "control step (hand controllers, set-points)",
+    "rendering": "rendering (camera RGB + depth)",
+    "perception": "perception (depth noise, detection, estimation)",
+    "tree": "tree ticking (behaviours, tree language)",
+    "recording": "recording (Rerun recorder)",
+    "other": "other (loop, base servo, scoring)",
+}
+# What perception offers behaviours, looked up on the package at call time: wrapped while
+# a mission is timed, so that its CPU time is charged to "perception".
+_PERCEPTION_FUNCTIONS = ("estimate_door", "estimate_door_from_detection", "estimate_handle", "fuse_door_estimates",
+                         "fuse_handle_estimates", "check_view", "propose_base_pose")
+
+
+def _instrument_perception(timing):
+    from .. import perception
+
+    saved = [(perception, name, getattr(perception, name)) for name in _PERCEPTION_FUNCTIONS]
+    detector = perception.GeometricDoorDetector
+    saved.append((detector, "detect", vars(detector)["detect"]))
+    for owner, name, fn in saved:
+        setattr(owner, name, timing.wrap("perception", fn))
+
+    def undo():
+        for owner, name, fn in saved:
+            setattr(owner, name, fn)
+
+    return undo
+
+
+def timed_mission(record: Path | None = None) -> dict:
+    """The default mission (``dora-bt run``'s), its wall time split into parts: the
+    outcome, plus ``breakdown`` (part -> s), ``wall_s``, ``realtime_factor``, ``cpu_s``,
+    ``background_cpu_s`` and, with a recording, ``recording_close_s``."""
+    import py_trees
+
+    from ..runner import Start, execute, make_world
+    from ..tree import DEFAULT_TREE, load_tree
+    from ..world.timing import Breakdown, instrument
+
+    py_trees.blackboard.Blackboard.storage.clear()
+    root = load_tree(DEFAULT_TREE)
+    world = make_world("workshop", start=Start())
+    timing = Breakdown()
+    undo = [instrument(world, timing), _instrument_perception(timing)]
+    try:
+        outcome = execute(root, world, record=record)
+        after_loop_s = time.perf_counter() - timing.stopped_at
+    finally:
+        for fn in undo:
+            fn()
+        world.close()
+    outcome["breakdown"] = timing.parts(PARTS)
+    outcome["wall_s"] = timing.wall_s
+    outcome["realtime_factor"] = outcome["sim_time_s"] / timing.wall_s
+    outcome["cpu_s"] = timing.cpu_s
+    outcome["main_thread_cpu_s"] = timing.main_thread_cpu_s
+    outcome["background_cpu_s"] = timing.cpu_s - timing.main_thread_cpu_s
+    if record is not None:
+        outcome["recording_close_s"] = after_loop_s
+    return outcome
+
+
+def mission_ratios(rounds: int = 3) -> dict:
+    """The mission against physics + IK alone, ``rounds`` times (see the module docstring)."""
+    from ..world import World, build_scene
+    from ..world.timing import physics_ik_realtime_factor
+
+    reference = World(build_scene("workshop"))
+    rows = []
+    with tempfile.TemporaryDirectory() as folder:
+        rrd = Path(folder) / "bench.rrd"
+        timed_mission(record=rrd)  # warm: imports, the first GL context, Rerun's threads
+        physics_ik_realtime_factor(reference)
+        for _ in range(rounds):
+            before = physics_ik_realtime_factor(reference, cpu=True)
+            plain = timed_mission()
+            recorded = timed_mission(record=rrd)
+            after = physics_ik_realtime_factor(reference, cpu=True)
+            ref, ref_cpu = (before[0] + after[0]) / 2, (before[1] + after[1]) / 2
+            rows.append(dict(
+                reference=ref, plain=plain, recorded=recorded,
+                ratio_plain=plain["realtime_factor"] / ref, ratio_recorded=recorded["realtime_factor"] / ref,
+                cpu_plain=plain["sim_time_s"] / plain["main_thread_cpu_s"] / ref_cpu,
+                cpu_recorded=recorded["sim_time_s"] / recorded["main_thread_cpu_s"] / ref_cpu,
+                best_reference=max(before[0], after[0]),
+            ))
+    reference.close()
+    for row in rows:
+        for mission in (row["plain"], row["recorded"]):
+            if mission["status"] != "SUCCESS":
+                raise RuntimeError(f"the timed mission did not succeed: {mission['reason']}")
+
+    def median_row(key):  # the round whose ratio is the median supplies its breakdown
+        return sorted(rows, key=lambda r: r[key])[len(rows) // 2]
+
+    best_ref = max(r["best_reference"] for r in rows)
+    return {
+        "rounds": rounds,
+        "physics_ik_realtime_factor": statistics.median(r["reference"] for r in rows),
+        "realtime_factor_without_recording": statistics.median(r["plain"]["realtime_factor"] for r in rows),
+        "realtime_factor_with_recording": statistics.median(r["recorded"]["realtime_factor"] for r in rows),
+        "ratio_without_recording": statistics.median(r["ratio_plain"] for r in rows),
+        "ratio_with_recording": statistics.median(r["ratio_recorded"] for r in rows),
+        "ratios_without_recording": [r["ratio_plain"] for r in rows],
+        "ratios_with_recording": [r["ratio_recorded"] for r in rows],
+        # Cross-checks: the best of each over the rounds (the least disturbed runs), and
+        # the ratios in the loop thread's own CPU time (blind to other processes).
+        "best_ratio_without_recording": max(r["plain"]["realtime_factor"] for r in rows) / best_ref,
+        "best_ratio_with_recording": max(r["recorded"]["realtime_factor"] for r in rows) / best_ref,
+        "cpu_ratio_without_recording": statistics.median(r["cpu_plain"] for r in rows),
+        "cpu_ratio_with_recording": statistics.median(r["cpu_recorded"] for r in rows),
+        "sim_time_s": median_row("ratio_plain")["plain"]["sim_time_s"],
+        "ticks": median_row("ratio_plain")["plain"]["ticks"],
+        "without_recording": _summary(median_row("ratio_plain")["plain"]),
+        "with_recording": _summary(median_row("ratio_recorded")["recorded"]),
+    }
+
+
+def _summary(mission: dict) -> dict:
+    keys = ("wall_s", "realtime_factor", "cpu_s", "background_cpu_s", "recording_close_s", "live_frames")
+    out = {k: mission[k] for k in keys if k in mission}
+    out["breakdown_s"] = mission["breakdown"]
+    out["breakdown_pct"] = {k: 100.0 * v / mission["wall_s"] for k, v in mission["breakdown"].items()}
+    return out
+
+
+def _rounded(value):
+    if isinstance(value, float):
+        return round(value, 4)
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    return value
 
 
 def run(args) -> int:
+    from ..world.timing import simulation_timings
+
     figures = simulation_timings()
+    mission = mission_ratios(rounds=max(1, int(getattr(args, "runs", None) or 3)))
     if args.json:
-        print(json.dumps({k: round(v, 4) for k, v in figures.items()}))
-    else:
-        for k, v in figures.items():
-            print(f"{k:36s} {v:10.3f}")
+        print(json.dumps(_rounded({**figures, "mission": mission, "ratio_with_recording": mission["ratio_with_recording"],
+                                   "ratio_without_recording": mission["ratio_without_recording"]})))
+        return 0
+    for k, v in figures.items():
+        print(f"{k:36s} {v:10.3f}")
+    plain, recorded = mission["without_recording"], mission["with_recording"]
+    print()
+    print(f"default mission: {mission['sim_time_s']:.1f} s simulated, {mission['ticks']} ticks; "
+          f"the median of {mission['rounds']} rounds")
+    print(f"{'part of the wall time':48s} {'no recording':>18s} {'recording':>18s}")
+    for part in PARTS:
+        a, b = plain["breakdown_s"][part], recorded["breakdown_s"][part]
+        print(f"{LABELS[part]:48s} {a:8.3f} s {plain['breakdown_pct'][part]:5.1f} % "
+              f"{b:8.3f} s {recorded['breakdown_pct'][part]:5.1f} %")
+    print(f"{'wall time (tick loop)':48s} {plain['wall_s']:8.3f} s {100.0:5.1f} % {recorded['wall_s']:8.3f} s {100.0:5.1f} %")
+    print(f"{'  other threads CPU (Rerun), alongside':48s} {plain['background_cpu_s']:8.3f} s {'':7s} "
+          f"{recorded['background_cpu_s']:8.3f} s")
+    print(f"{'  final flush after the loop':48s} {'':18s} {recorded.get('recording_close_s', 0.0):8.3f} s")
+    print()
+    print(f"{'physics + IK alone (x real time)':48s} {mission['physics_ik_realtime_factor']:8.2f}")
+    print(f"{'mission without recording (x real time)':48s} {mission['realtime_factor_without_recording']:8.2f}")
+    print(f"{'mission with recording (x real time)':48s} {mission['realtime_factor_with_recording']:8.2f}")
+    print(f"{'ratio_without_recording (mission / physics+IK)':48s} {mission['ratio_without_recording']:8.3f}   "
+          f"rounds: {', '.join(f'{r:.3f}' for r in mission['ratios_without_recording'])}")
+    print(f"{'ratio_with_recording (mission / physics+IK)':48s} {mission['ratio_with_recording']:8.3f}   "
+          f"rounds: {', '.join(f'{r:.3f}' for r in mission['ratios_with_recording'])}")
+    print(f"{'  cross-checks: best of the rounds':48s} {mission['best_ratio_without_recording']:8.3f} without, "
+          f"{mission['best_ratio_with_recording']:.3f} with recording")
+    print(f"{'  in the loop thread CPU time':48s} {mission['cpu_ratio_without_recording']:8.3f} without, "
+          f"{mission['cpu_ratio_with_recording']:.3f} with recording")
     return 0

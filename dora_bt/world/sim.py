@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import copy
 import dataclasses
+import time
 
 import cv2
 import mujoco
@@ -269,6 +270,8 @@ class World:
         mujoco.mj_forward(self.model, self.data)
 
     # -- stepping ----------------------------------------------------------------
+    timing = None  # a dora_bt.world.timing.Breakdown while a benchmark splits the wall time
+
     def step(self, dt: float) -> None:
         """Advance the simulation by ``dt`` s (rounded to whole physics steps)."""
         m, d = self.model, self.data
@@ -276,6 +279,8 @@ class World:
         base = self.base
         yaw_adr = int(self._base_qpos[2])
         a0 = int(self._base_act[0])  # the base's three actuators are contiguous (x, y, yaw)
+        timing = self.timing
+        physics_s = 0.0
         for _ in range(max(1, round(dt / h))):
             if self._since_control == 0:
                 self._control()
@@ -285,7 +290,14 @@ class World:
             # drift while turning); a base at rest with nothing commanded needs no update.
             if base.v or base.omega or base.v_cmd or base.omega_cmd:
                 d.ctrl[a0 : a0 + 3] = base.update(d.qpos[yaw_adr], h)
-            mujoco.mj_step(m, d)
+            if timing is None:
+                mujoco.mj_step(m, d)
+            else:
+                t0 = time.perf_counter()
+                mujoco.mj_step(m, d)
+                physics_s += time.perf_counter() - t0
+        if timing is not None:
+            timing.charge("physics", physics_s)
 
     def _q_for_ik(self) -> np.ndarray:
         q = self.data.qpos.copy()

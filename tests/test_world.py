@@ -245,3 +245,20 @@ def test_a_saved_state_replays_exactly():
     np.testing.assert_array_equal(w.data.qpos, after[0])
     np.testing.assert_array_equal(w.robot.wrench().force, after[1])  # the noise generator came back too
     w.close()
+
+
+def test_one_render_pass_gives_what_two_passes_give():
+    """render_camera draws RGB and reads depth from the same render when every geom is
+    opaque: the pixels must be those of the Renderer's own RGB and depth passes."""
+    w = World(build_scene("random", seed=3), noise=SensorNoise.off())
+    for turn in (0.0, 0.6, 1.2):
+        w.data.qpos[w._base_qpos[2]] += turn
+        w.step(0.01)
+        one = w.render_camera()
+        assert w._one_pass
+        w._one_pass = False
+        two = w.render_camera()
+        w._one_pass = None
+        np.testing.assert_array_equal(one[0], two[0])
+        np.testing.assert_array_equal(one[1], two[1])
+    w.close()

@@ -374,6 +374,8 @@ class World:
         self.base.halt()
 
     # -- rendering ----------------------------------------------------------------
+    _one_pass: bool | None = None  # see _one_pass_depth
+
     def renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
             self._renderer = mujoco.Renderer(self.model, CAMERA_HEIGHT, CAMERA_WIDTH)
@@ -393,11 +395,44 @@ class World:
         """True (noise-free) RGB (H,W,3 uint8) and depth (H,W float32, m) of the wrist camera."""
         r = self.renderer()
         r.update_scene(self.data, camera=self._cam)
+        if self._one_pass_depth():
+            return self._render_rgb_and_depth(r)
         rgb = r.render().copy()
         r.enable_depth_rendering()
         r.update_scene(self.data, camera=self._cam)
         depth = r.render().astype(np.float32)
         r.disable_depth_rendering()
+        return rgb, depth
+
+    def _one_pass_depth(self) -> bool:
+        """Whether one render gives both images: its depth buffer is the one the Renderer's
+        depth mode draws (segmentation colours, same geometry) when every visible geom is
+        opaque; a translucent one is drawn without writing depth there, so it needs the
+        second pass. Both ways give the same pixels (checked in tests/test_world.py)."""
+        if self._one_pass is None:
+            m = self.model
+            alpha = np.concatenate([m.geom_rgba[:, 3], m.mat_rgba[:, 3]])
+            perspective = not (hasattr(m, "cam_orthographic") and m.cam_orthographic[self._cam])
+            self._one_pass = bool(np.all((alpha == 0) | (alpha == 1))) and perspective and hasattr(self._renderer, "_mjr_context")
+        return self._one_pass
+
+    def _render_rgb_and_depth(self, r: mujoco.Renderer) -> tuple[np.ndarray, np.ndarray]:
+        """One mjr_render, then both buffers read back; depth turned into metres as
+        ``mujoco.Renderer.render`` does (reversed Z, float64, then float32)."""
+        if r._gl_context:
+            r._gl_context.make_current()
+        rgb = np.empty((r.height, r.width, 3), dtype=np.uint8)
+        depth = np.empty((r.height, r.width), dtype=np.float32)
+        mujoco.mjr_render(r._rect, r.scene, r._mjr_context)
+        mujoco.mjr_readPixels(rgb, depth, r._rect, r._mjr_context)
+        extent = self.model.stat.extent
+        zfar = np.float32(self.model.vis.map.zfar * extent)
+        znear = np.float32(self.model.vis.map.znear * extent)
+        c_coef = np.float32(-0.5) * (-(zfar + znear) / (zfar - znear)) - np.float32(0.5)
+        d_coef = np.float32(-0.5) * (-(np.float32(2) * zfar * znear) / (zfar - znear))
+        depth = (d_coef / (depth.astype(np.float64) + c_coef)).astype(np.float32)
+        if r._gl_context:  # EGL and OSMesa read bottom row first
+            return np.ascontiguousarray(rgb[::-1]), np.ascontiguousarray(depth[::-1])
         return rgb, depth
 
     def T_world_camera(self) -> np.ndarray:

@@ -70,6 +70,12 @@ def cmd_run(args) -> int:
     return run_cli(args, door=door, nodes=nodes, look=look, noise=noise, faults=faults)
 
 
+def cmd_campaign(args) -> int:
+    from .campaign import run_cli
+
+    return run_cli(args)
+
+
 def cmd_nodes(args) -> int:
     from .tree import groot_nodes_model
 
@@ -101,6 +107,16 @@ def seed(text: str) -> int:
         value = -1
     if value < 0:
         raise argparse.ArgumentTypeError(f"{text!r} is not a seed: give an integer >= 0")
+    return value
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a count: give an integer >= 1")
     return value
 
 
@@ -182,6 +198,19 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--first-seed", type=int, default=0, help="doors: the first seed")
     b.add_argument("--runs", type=int, default=None, help="recording: missions with and without a recording (default 5)")
     b.set_defaults(func=cmd_bench)
+
+    cp = sub.add_parser("campaign", help="run many randomized missions from a TOML spec: results in SQLite, report.html")
+    cp.add_argument("spec", help="campaign spec (TOML), e.g. campaigns/default.toml")
+    cp.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: one per core)")
+    cp.add_argument("--ray", default=None, metavar="auto|ADDRESS",
+                    help="run on Ray: auto starts a local instance, ADDRESS joins a cluster (pip install -e '.[cluster]')")
+    cp.add_argument("--out", default=None, metavar="DIR",
+                    help="folder for results.sqlite, report.html, plots and recordings (default campaign-out/<spec name>)")
+    cp.add_argument("--resume", action="store_true", help="run only the episodes the store in --out does not hold yet")
+    cp.add_argument("--episodes", type=positive_int, default=None, help="override the spec's number of episodes")
+    cp.add_argument("--seed", type=seed, default=None, help="override the spec's campaign seed")
+    cp.add_argument("--json", action="store_true", help="print one JSON object with the campaign's figures")
+    cp.set_defaults(func=cmd_campaign)
 
     n = sub.add_parser("nodes", help="print the Groot2 TreeNodesModel of dora-bt's (and --nodes) behaviours")
     nodes_arg(n)

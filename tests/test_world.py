@@ -262,3 +262,31 @@ def test_one_render_pass_gives_what_two_passes_give():
         np.testing.assert_array_equal(one[0], two[0])
         np.testing.assert_array_equal(one[1], two[1])
     w.close()
+
+
+def test_ik_solves_the_qp_mink_solves():
+    """ArmIK.solve poses the QP on the moving dofs only and calls daqp itself: the same
+    joint velocities as mink.solve_ik on the full problem, arm-only and whole-body, the
+    base 1 m from the leaf so that some poses bring collision rows in."""
+    from dora_bt.runner import Start, start_pose
+
+    w = World(build_scene("workshop"), noise=SensorNoise.off())
+    w.reset(base_pose=start_pose(w, Start(distance=1.0)))
+    ik = w.ik
+    rng = np.random.default_rng(0)
+    with_rows = 0
+    for trial in range(200):
+        q = w._q_for_ik()
+        q[w._arm_qpos] += rng.normal(0.0, 0.4, 6)
+        q[w._base_qpos[:2]] += rng.normal(0.0, 0.15, 2)
+        T = w.robot.hand_pose().copy()
+        T[:3, 3] += rng.normal(0.0, 0.05, 3)
+        c, s = np.cos(0.2 * rng.normal()), np.sin(0.2 * rng.normal())
+        T[:3, :3] = T[:3, :3] @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+        whole_body = trial % 3 != 0
+        np.testing.assert_allclose(ik.solve(q, T, 0.01, whole_body), ik.solve_mink(q, T, 0.01, whole_body), atol=1e-7)
+        if whole_body:
+            _, h = ik.collision_limit.compute_qp_inequalities(ik.configuration, 0.01)
+            with_rows += bool(np.isfinite(h).any())
+    assert with_rows >= 5
+    w.close()

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+import daqp
 import numpy as np
 
 import mink
@@ -71,6 +72,28 @@ class NoSidewaysTask(mink.Task):
         jac = np.zeros((1, self._nv))
         jac[0, self._x], jac[0, self._y] = -np.sin(yaw), np.cos(yaw)
         return jac
+
+
+class _ReducedQP:
+    """What :meth:`ArmIK.solve` needs of the dofs that move in one mode (all hinges or
+    slides, so that q - q_target is the posture error): their indices, qpos addresses,
+    the constant diagonal of H (posture and base-damping costs squared, plus the global
+    damping), and their limits (infinite where a joint has none)."""
+
+    def __init__(self, model, dofs, posture_cost, base_cost, damping, config_limit, velocity_limit):
+        self.dofs = np.array(dofs)
+        joints = model.dof_jntid[self.dofs]
+        assert np.isin(model.jnt_type[joints], (mujoco.mjtJoint.mjJNT_HINGE.value, mujoco.mjtJoint.mjJNT_SLIDE.value)).all()
+        self.qpos = model.jnt_qposadr[joints]
+        self.posture_cost2 = posture_cost[self.dofs] ** 2
+        self.diag = self.posture_cost2 + base_cost[self.dofs] ** 2 + damping
+        limited = np.isin(self.dofs, config_limit.indices)
+        self.q_min = np.where(limited, config_limit.lower[self.qpos], -np.inf)
+        self.q_max = np.where(limited, config_limit.upper[self.qpos], np.inf)
+        v_max = dict(zip(velocity_limit.indices.tolist(), velocity_limit.limit.tolist()))
+        self.v_max = np.array([v_max[d] for d in self.dofs.tolist()])  # every moving dof has one
+        self.no_rows = np.zeros((0, len(self.dofs)))
+        self.box_sense = np.zeros(len(self.dofs), dtype=np.intc)
 
 
 class ArmIK:
@@ -126,6 +149,14 @@ class ArmIK:
         self._clip_qpos = model.jnt_qposadr[clipped]
         self._clip_lo = model.jnt_range[clipped, 0] + 1e-6
         self._clip_hi = model.jnt_range[clipped, 1] - 1e-6
+        # The reduced QP of solve(), per mode: its dofs and their costs, limits, qpos.
+        config_limit, velocity_limit = self.limits
+        self._config_gain = config_limit.gain
+        damping = 1e-3  # solve_ik's Levenberg-Marquardt damping, on every dof
+        self._qp_arm = _ReducedQP(model, self.arm_dofs, posture_cost, np.zeros(model.nv), damping, config_limit,
+                                  velocity_limit)
+        self._qp_whole_body = _ReducedQP(model, sorted(arm | base), posture_cost, base_cost, damping, config_limit,
+                                         velocity_limit)
 
     def set_posture(self, q: np.ndarray) -> None:
         self._posture_home = np.array(q, dtype=float)
@@ -145,7 +176,69 @@ class ArmIK:
             self.posture_task.set_target(since)
 
     def solve(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool) -> np.ndarray:
-        """Joint velocity (nv,) that moves the hand towards ``T_world_hand`` over ``dt`` s."""
+        """Joint velocity (nv,) that moves the hand towards ``T_world_hand`` over ``dt`` s.
+
+        The QP of :meth:`solve_mink` on the moving dofs only (module docstring):
+        ``min 1/2 x'Hx + c'x`` over the displacement ``x`` of the arm (and base) dofs,
+        ``H = W'W + (damping + mu) I``, ``c = -W'e`` with the stacked cost-weighted task
+        Jacobians ``W`` and errors ``e`` (hand, posture, base damping), ``mu`` the hand
+        task's Levenberg-Marquardt term; bounds ``max(-v_max dt, -g (q - q_min)) <= x
+        <= min(v_max dt, g (q_max - q))`` (g = 0.95); collision rows ``G x <= h``; whole body:
+        the no-sideways row ``a x = 0``."""
+        q = self._clip(q)
+        cfg = self.configuration
+        cfg.data.qpos[:] = q
+        # mj_kinematics + mj_comPos is all the tasks and limits read (Configuration.update
+        # also builds the equality constraints, which none of them use).
+        mujoco.mj_kinematics(self.model, cfg.data)
+        mujoco.mj_comPos(self.model, cfg.data)
+        self._set_hand_target(T_world_hand)
+        self._switch_posture(q, whole_body)
+        qp = self._qp_whole_body if whole_body else self._qp_arm
+        W_hand, e_hand, mu = self.hand_task.compute_qp_residual(cfg)
+        W = W_hand[:, qp.dofs]
+        H = W.T @ W
+        H.flat[:: len(qp.dofs) + 1] += qp.diag + mu
+        qd = q[qp.qpos]
+        # Posture: W = diag(cost) and e = -(q - q_target) on the arm's dofs (hinges).
+        c = qp.posture_cost2 * (qd - self.posture_task.target_q[qp.qpos]) - e_hand @ W
+        gain = self._config_gain  # unlimited dofs have infinite q_min/q_max
+        upper = np.minimum(qp.v_max * dt, gain * (qp.q_max - qd))
+        lower = np.maximum(-qp.v_max * dt, -gain * (qd - qp.q_min))
+        if not whole_body:
+            x, _, exitflag, _ = daqp.solve(H, c, qp.no_rows, upper, lower, qp.box_sense)
+        else:
+            rows, row_upper = [], []
+            if self.collision_limit is not None:
+                G, h = self.collision_limit.compute_qp_inequalities(cfg, dt)
+                active = np.isfinite(h)  # the pairs out of range give no row
+                if active.any():
+                    rows.append(G[active][:, qp.dofs])
+                    row_upper.append(h[active])
+            rows.append(self._no_sideways.compute_jacobian(cfg)[:, qp.dofs])
+            row_upper.append(np.zeros(1))
+            A = np.vstack(rows)
+            bupper = np.concatenate([upper] + row_upper)
+            blower = np.concatenate([lower, np.full(A.shape[0], -1e30)])
+            sense = np.zeros(len(bupper), dtype=np.intc)
+            sense[-1] = 5  # daqp: the no-sideways row is an equality (as qpsolvers passes one)
+            x, _, exitflag, _ = daqp.solve(H, c, A, bupper, blower, sense)
+        if exitflag <= 0:
+            raise mink.NoSolutionFound("daqp")
+        v = np.zeros(self.model.nv)
+        v[qp.dofs] = x / dt
+        return v
+
+    def _set_hand_target(self, T_world_hand: np.ndarray) -> None:
+        # mink.SE3.from_matrix without its copies: the quaternion (wxyz) from mju_mat2Quat.
+        wxyz_xyz = np.empty(7)
+        mujoco.mju_mat2Quat(wxyz_xyz[:4], np.ascontiguousarray(T_world_hand[:3, :3]).ravel())
+        wxyz_xyz[4:] = T_world_hand[:3, 3]
+        self.hand_task.transform_target_to_world = mink.SE3(wxyz_xyz=wxyz_xyz)
+
+    def solve_mink(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool) -> np.ndarray:
+        """:meth:`solve` as :func:`mink.solve_ik` poses and solves it, on all ``nv`` dofs
+        with the frozen ones held by equality rows (the reference the tests compare with)."""
         q = self._clip(q)
         self.configuration.update(q)
         self.hand_task.set_target(mink.SE3.from_matrix(T_world_hand))
@@ -183,7 +276,7 @@ class ArmIK:
 
     def _clip(self, q: np.ndarray) -> np.ndarray:
         q = q.copy()
-        q[self._clip_qpos] = np.clip(q[self._clip_qpos], self._clip_lo, self._clip_hi)
+        q[self._clip_qpos] = np.minimum(np.maximum(q[self._clip_qpos], self._clip_lo), self._clip_hi)
         return q
 
 

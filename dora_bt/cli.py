@@ -190,13 +190,17 @@ def build_parser() -> argparse.ArgumentParser:
     sc.set_defaults(func=cmd_scene)
 
     b = sub.add_parser("bench", help="benchmarks that print figures")
-    b.add_argument("name", choices=["sim", "pose-grid", "hinge-offset", "doors", "tree", "recording"], help="which benchmark")
+    b.add_argument("name", choices=["sim", "pose-grid", "hinge-offset", "doors", "tree", "recording", "campaign"],
+                   help="which benchmark")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--out", default="bench-out", help="folder for CSV/PNG outputs")
     b.add_argument("--quick", action="store_true", help="a smaller grid (for a first look)")
     b.add_argument("--seeds", type=int, default=20, help="doors: number of random seeds")
     b.add_argument("--first-seed", type=int, default=0, help="doors: the first seed")
     b.add_argument("--runs", type=int, default=None, help="recording: missions with and without a recording (default 5)")
+    b.add_argument("--spec", default=None, help="campaign: the spec (default campaigns/default.toml)")
+    b.add_argument("--episodes", type=positive_int, default=None, help="campaign: episodes per run (default 8, --quick 4)")
+    b.add_argument("--workers", type=positive_int, default=None, help="campaign: N, compared with 1 (default: one per core)")
     b.set_defaults(func=cmd_bench)
 
     cp = sub.add_parser("campaign", help="run many randomized missions from a TOML spec: results in SQLite, report.html")

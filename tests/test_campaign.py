@@ -369,3 +369,14 @@ def test_workers_exit_when_the_campaign_dies(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
+
+
+def test_bench_campaign_prints_the_parallel_efficiency(tmp_path):
+    proc = subprocess.run([*DORA, "bench", "campaign", "--spec", str(SMALL), "--episodes", "4", "--workers", "2", "--json",
+                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads(proc.stdout)
+    assert out["episodes"] == 4 and out["workers"] == 2 and out["outcomes_differ"] == []  # 1 and 2 workers: same results
+    assert out["t1_s"] > 0 and out["tn_s"] > 0
+    assert out["efficiency"] == pytest.approx(out["t1_s"] / (2 * out["tn_s"]), rel=0.01)
+    assert out["succeeded_1"] == out["succeeded_n"]

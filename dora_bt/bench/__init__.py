@@ -18,6 +18,8 @@ def main(args) -> int:
         from .tree import run
     elif args.name == "recording":
         from .recording import run
+    elif args.name == "campaign":
+        from ..campaign.bench import run
     else:  # argparse's choices make this unreachable from the CLI
         raise DoraError(f"unknown benchmark {args.name!r}")
     return run(args)

@@ -415,12 +415,14 @@ def make_test_world(scene: str = "workshop", door: Mapping[str, Any] | Any = Non
     ``seed``. The compiled model is cached per (scene, door, seed) in this process; each
     world gets its own copy of it and its own state. Close it with ``world.close()``.
 
-    ``noise``: a :class:`dora_bt.world.SensorNoise` (``SensorNoise.off()`` for none)."""
+    ``noise``: a :class:`dora_bt.world.SensorNoise` (``SensorNoise.off()`` for none);
+    ``faults``: what goes wrong, as ``--fault`` takes it (``"ft_dead:at=5"``) or
+    :mod:`dora_bt.world.faults` objects."""
     from .runner import make_world
     from .world import DoorSpec, cached_scene
+    from .world.faults import Fault, parse_fault
 
-    if faults:
-        raise DoraError("faults are not injected yet: dora-bt has no fault model (the issue on campaigns and faults)")
+    faults = tuple(f if isinstance(f, Fault) else parse_fault(f) for f in (faults or ()))
     spec = door
     if isinstance(door, Mapping):
         spec = DoorSpec().with_overrides({k: _attribute(v) for k, v in door.items()})
@@ -428,13 +430,13 @@ def make_test_world(scene: str = "workshop", door: Mapping[str, Any] | Any = Non
         start = Start()
     elif not isinstance(start, Start):
         start = Start(*map(float, start))
-    scene_obj = cached_scene(scene, door=spec, seed=seed)
-    world = make_world(scene, door=spec, start=start, seed=seed, scene_obj=scene_obj, noise=noise)
-    world.dora_args = _cli_args(scene, spec, start, seed)
+    scene_obj = cached_scene(scene, door=spec, seed=seed, faults=faults)
+    world = make_world(scene, door=spec, start=start, seed=seed, scene_obj=scene_obj, noise=noise, faults=faults)
+    world.dora_args = _cli_args(scene, spec, start, seed, faults)
     return world
 
 
-def _cli_args(scene: str, door, start: Start, seed: int | None) -> list[str]:
+def _cli_args(scene: str, door, start: Start, seed: int | None, faults=()) -> list[str]:
     """The ``dora-bt run`` arguments that build the same world."""
     import dataclasses
 
@@ -450,4 +452,6 @@ def _cli_args(scene: str, door, start: Start, seed: int | None) -> list[str]:
     args += ["--start", f"{start.distance:g},{start.lateral:g},{start.heading:g}"]
     if seed is not None:
         args += ["--seed", str(seed)]
+    for fault in faults:
+        args += ["--fault", fault.describe()]
     return args

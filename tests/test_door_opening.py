@@ -145,24 +145,41 @@ def test_right_hinged_push_door_with_a_closer_opens_from_standalone_skills(door_
     assert err <= err0 / 2
 
 
-def test_latch_that_does_not_release_trips_the_force_limit_and_the_arm_lets_go(door_world):
-    # The lock's lever must turn 0.7 rad; the robot presses 0.5 rad, so the bolt stays in.
+def test_a_lever_that_releases_late_is_pressed_further_until_the_door_gives(door_world):
+    # The lever must turn 0.7 rad (DoorSpec's range ends there); the first press is 0.5 rad.
     world = door_world("pull", release_angle=0.7)
-    # The friction grasp slips along the approach axis at about 38 N, hence a 30 N limit.
-    seq, peak_deg = _open(world, 0.0, force_limit=30.0)
+    seq, peak_deg = _open(world, 0.0)
+    assert seq.success, seq.steps
+    unlatch = seq.skill("unlatch")
+    assert unlatch.lever_angle_cmd >= 0.7 and unlatch._law.tests >= 2
+    assert peak_deg >= 90.0
+    assert max(unlatch.peak_force_n, seq.skill("adaptive_open").peak_force_n) <= 88.0
+
+
+@pytest.mark.parametrize("fault, kind, words", [
+    ("locked_door", "latched", "latch did not release"),
+    ("stiff_lever", "stiff_lever", "lever too stiff"),
+    ("ft_dead", "ft_silent", "F/T sensor silent"),
+])
+def test_unlatch_feels_what_keeps_the_door_shut_and_lets_go(door_world, dora_world, fault, kind, words):
+    world = dora_world("workshop", door={"opens": "pull", "width": 0.9}, faults=[fault])
+    seq, peak_deg = _open(world, 0.0)
     assert not seq.success
-    assert seq.failed_step == "adaptive_open"
-    opener = seq.skill("adaptive_open")
-    assert opener.fault_kind == "force_limit", seq.steps
-    assert peak_deg < 2.0 and world.truth.door().latch_engaged
+    assert seq.failed_step == "unlatch", seq.steps
+    unlatch = seq.skill("unlatch")
+    assert unlatch.fault_kind == kind
+    assert words in seq.steps[-1][1].message
+    assert unlatch.peak_force_n <= 88.0
+    assert peak_deg < 2.0
     robot = world.robot
     assert robot.gripper_width() > 0.05  # fingers open
     assert np.linalg.norm(robot.hand_pose()[:3, 3] - world.truth.door().handle_point) > 0.08  # backed off
 
 
-def test_a_handle_pulled_out_of_the_fingers_is_reported_within_0p2_s(door_world):
-    # Same locked door; since the pads are stiff (world.robot PAD_SOLREF) the grasp holds past 80 N.
-    world = door_world("pull", release_angle=0.7)
+def test_a_handle_pulled_out_of_the_fingers_is_reported_within_0p2_s(dora_world):
+    # The bar turns slippery (friction 0) once the door passes 20 deg: the pull draws it out.
+    world = dora_world("workshop", door={"opens": "pull", "width": 0.9},
+                       faults=["grasp_slip:angle=20,friction=0,duration=30"])
     est, true = _target(world)
     world.reset(base_pose=standoff_base_pose(true))
     robot = world.robot
@@ -173,12 +190,12 @@ def test_a_handle_pulled_out_of_the_fingers_is_reported_within_0p2_s(door_world)
             return
         if seen["collapsed"] is None and robot.gripper_width() < 0.006:
             seen["collapsed"] = robot.time
-        if seen["reported"] is None and "lost_grasp" in result.message:
+        if seen["reported"] is None and skill.fault_kind == "lost_grasp":
             seen["reported"] = robot.time
 
-    # A limit above what the friction grasp holds, so that the grasp gives first.
-    seq = open_door_sequence(robot, est, on_poll=watch, force_limit=300.0)
+    seq = open_door_sequence(robot, est, on_poll=watch)
     assert seq.skill("adaptive_open").fault_kind == "lost_grasp", seq.steps
+    assert "grasp lost" in seq.steps[-1][1].message
     assert seen["collapsed"] is not None and seen["reported"] is not None
     assert seen["reported"] - seen["collapsed"] <= 0.2
     assert robot.gripper_width() > 0.05

@@ -74,11 +74,18 @@ def test_worlds_share_the_compiled_model_not_the_state(dora_world):
     assert a.dora_args == ["--scene", "workshop", "--door", "opens=push", "--start", "3,0,0", "--seed", "4"]
 
 
-def test_faults_are_refused_until_there_is_a_fault_model(dora_world):
+def test_dora_world_injects_faults_and_its_command_line_names_them(dora_world):
     from dora_bt.errors import DoraError
 
-    with pytest.raises(DoraError, match="faults are not injected yet"):
-        dora_world(faults=["camera_blackout"])
+    world = dora_world(faults=["ft_dead:at=0.5", "camera_blackout"])
+    assert world.dora_args[-4:] == ["--fault", "ft_dead:at=0.5", "--fault", "camera_blackout:start=0,duration=3"]
+    world.step(0.6)
+    first = world.robot.wrench()
+    world.step(0.2)
+    assert world.robot.wrench().stamp == first.stamp  # the dead sensor's reading no longer changes
+    assert not world.robot.rgbd().rgb.any()  # a black frame
+    with pytest.raises(DoraError, match="unknown fault"):
+        dora_world(faults=["camera_blakout"])
 
 
 def pytest_example(*args, cwd=EXAMPLE):

@@ -94,13 +94,37 @@ class Grasp(SkillChain):
 
 
 class Unlatch(SkillChain):
-    """Press the lever down along its arc (the gripper rolls with it) past the latch."""
+    """Press the lever down along its arc (the gripper rolls with it) until the door gives;
+    press further and test again while it does not, up to the lever's stop. FAILURE,
+    after letting go, on a latch that does not release, a lever too stiff for the grip or
+    a silent F/T sensor (:class:`dora_bt.skills.door_opening.Unlatch`)."""
 
-    INPUT_PORTS = {**_TARGET, "angle": parameter(float, 0.5, "how far to press the lever down (rad)")}
+    INPUT_PORTS = {
+        **_TARGET,
+        "angle": parameter(float, 0.5, "first press: turn the lever down this far (rad), then test the door's give"),
+        "max_angle": parameter(float, 1.3, "never press the lever further than this (rad)"),
+        "press_force": parameter(float, 60.0, "the lever's resistance taken for its stop, or too stiff (N)"),
+        "give_force": parameter(float, 30.0, "a door that resists the give test with this much is latched (N)"),
+    }
     OUTPUT_PORTS: dict = {}
 
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.peak_force_n: float | None = None
+        self._events_seen = 0
+
     def make_skills(self):
-        return [skills.Unlatch(self.get_input("target"), angle=float(self.get_input("angle")))]
+        self.peak_force_n, self._events_seen = 0.0, 0
+        return [skills.Unlatch(self.get_input("target"), angle=float(self.get_input("angle")),
+                               max_angle=float(self.get_input("max_angle")),
+                               press_force=float(self.get_input("press_force")),
+                               give_force=float(self.get_input("give_force")))]
+
+    def on_poll(self, skill, result) -> None:
+        self.peak_force_n = max(self.peak_force_n or 0.0, skill.peak_force_n)
+        for text in skill.events[self._events_seen:]:
+            self.event(text)
+        self._events_seen = len(skill.events)
 
 
 class AdaptiveOpen(SkillChain):
@@ -123,7 +147,7 @@ class AdaptiveOpen(SkillChain):
         self.peak_force_n: float | None = None
 
     def make_skills(self):
-        self.peak_force_n, self._forces_seen = 0.0, 0
+        self.peak_force_n, self._events_seen = 0.0, 0
         self.force_limit = float(self.get_input("force_limit"))
         config = AdaptiveConfig(force_feedback=bool(self.get_input("force_feedback")))
         target_angle = np.deg2rad(float(self.get_input("target_angle_deg")))
@@ -132,10 +156,10 @@ class AdaptiveOpen(SkillChain):
     def on_poll(self, skill, result) -> None:
         self.control_output = skill.last_output
         self.last_wrench_world = self.robot.wrench().force_world
-        forces = skill.trace.force_norm  # one entry per 100 Hz control step
-        if len(forces) > self._forces_seen:
-            self.peak_force_n = max(self.peak_force_n or 0.0, float(max(forces[self._forces_seen :])))
-            self._forces_seen = len(forces)
+        self.peak_force_n = max(self.peak_force_n or 0.0, skill.peak_force_n)  # every 100 Hz control step
+        for text in skill.events[self._events_seen:]:
+            self.event(text)
+        self._events_seen = len(skill.events)
         if result.status == skills.FAILURE:
             self._set_output("fault", skill.fault_kind or "failure")
         elif result.status == skills.SUCCESS:

@@ -122,9 +122,12 @@ def rate_chart(title: str, groups: list[tuple[str, int, int]], xlabel: str = "")
     """Success rate per group (label, successes, episodes) as bars with Wilson whiskers; the
     episode count above each bar."""
     n_groups = max(len(groups), 1)
-    bar_w = int(np.clip(560 / n_groups, 28, 90))
     left, right, top, bottom = 60, 20, 44, 64
-    width = max(480, left + right + bar_w * n_groups)
+    area = 510  # px of bars: two charts side by side on the page
+    bar_w = int(min(90, max(28, area / n_groups)))
+    area = max(area, bar_w * n_groups)
+    width = left + right + area
+    x_start = left + (area - bar_w * n_groups) // 2
     height = 330
     img = np.full((height, width, 3), 255, np.uint8)
     plot_h = height - top - bottom
@@ -134,8 +137,8 @@ def rate_chart(title: str, groups: list[tuple[str, int, int]], xlabel: str = "")
         cv2.line(img, (left, y), (width - right, y), GRID, 1)
         _text(img, f"{pct}%", (left - 6, y + 4), 0.38, anchor="right")
     for i, (label, k, n) in enumerate(groups):
-        x0 = left + i * bar_w + 4
-        x1 = left + (i + 1) * bar_w - 4
+        x0 = x_start + i * bar_w + 4
+        x1 = x_start + (i + 1) * bar_w - 4
         cx = (x0 + x1) // 2
         if n:
             rate = k / n
@@ -159,14 +162,14 @@ def rate_chart(title: str, groups: list[tuple[str, int, int]], xlabel: str = "")
 def count_chart(title: str, items: list[tuple[str, int]]) -> np.ndarray:
     """Horizontal bars: a count per label (failure reasons)."""
     items = items[:20] or [("(none)", 0)]
-    row_h, top, label_w, width = 22, 40, 620, 1000
+    row_h, top, label_w, width = 22, 40, 840, 1200
     height = top + row_h * len(items) + 16
     img = np.full((height, width, 3), 255, np.uint8)
     _text(img, title, (12, 24), 0.55)
     most = max(c for _, c in items) or 1
     for i, (label, count) in enumerate(items):
         y = top + i * row_h
-        text = label if len(label) <= 88 else label[:85] + "..."
+        text = label if len(label) <= 125 else label[:122] + "..."
         _text(img, text, (label_w - 8, y + 15), 0.36, anchor="right")
         x1 = label_w + int((width - label_w - 60) * count / most)
         cv2.rectangle(img, (label_w, y + 3), (max(x1, label_w + 1), y + row_h - 3), BAD, -1)
@@ -224,8 +227,8 @@ body{font:14px/1.45 system-ui,sans-serif;margin:24px auto;max-width:1240px;color
 h1{font-size:22px;margin-bottom:4px}h2{font-size:17px;margin-top:30px;border-bottom:1px solid #ddd}
 table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ddd;padding:3px 8px;text-align:left;vertical-align:top}
 th{background:#f4f4f4}td.n{text-align:right;font-variant-numeric:tabular-nums}code{font-size:12px;word-break:break-all}
-.muted{color:#777}.plots img{margin:4px;border:1px solid #eee}pre{font-size:12px;background:#f8f8f8;padding:8px;overflow:auto;max-height:360px}
-.big{font-size:28px;font-weight:600}
+.muted{color:#777}.plots{display:flex;flex-wrap:wrap;gap:10px}.plots figure{margin:0}.plots img{border:1px solid #eee;display:block}pre{font-size:12px;background:#f8f8f8;padding:8px;overflow:auto;max-height:360px}
+.big{font-size:28px;font-weight:600}tr.command td{border-top:none;padding-top:0;color:#555}
 """
 
 
@@ -234,7 +237,10 @@ def _e(value) -> str:
 
 
 def _f(value, digits: int = 1) -> str:
-    return "" if value is None else f"{value:.{digits}f}"
+    if value is None:
+        return ""
+    text = f"{value:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0.0 else text  # no "-0.0"
 
 
 def _pct(rate) -> str:
@@ -254,17 +260,22 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
     out = Path(out)
     plots = out / "plots"
     plots.mkdir(parents=True, exist_ok=True)
-    images: list[tuple[str, str]] = []  # (file name, caption)
+    images: dict[str, list[tuple[str, str]]] = defaultdict(list)  # section -> [(file name, caption)]
 
-    def plot(name: str, img: np.ndarray, caption: str) -> None:
+    def plot(section: str, name: str, img: np.ndarray, caption: str) -> None:
         _write_png(plots / name, img)
-        images.append((name, caption))
+        images[section].append((name, caption))
+
+    def figures(section: str) -> str:
+        return ('<div class="plots">' + "".join(
+            f'<figure><img src="plots/{_e(name)}" alt="{_e(caption)}"><figcaption class="muted">{_e(caption)}</figcaption>'
+            "</figure>" for name, caption in images[section]) + "</div>")
 
     kinds = defaultdict(lambda: [0, 0])
     for r in rows:
         kinds[door_kind(r)][0] += r["status"] == SUCCESS
         kinds[door_kind(r)][1] += 1
-    plot("by-door-kind.png", rate_chart("success by door kind (opens-hinge)", [(k, v[0], v[1]) for k, v in sorted(kinds.items())]),
+    plot("kind", "by-door-kind.png", rate_chart("success by door kind (opens-hinge)", [(k, v[0], v[1]) for k, v in sorted(kinds.items())]),
          "success by door kind")
     faults = defaultdict(lambda: [0, 0])
     for r in rows:
@@ -272,16 +283,16 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
             faults[name][0] += r["status"] == SUCCESS
             faults[name][1] += 1
     if len(faults) > 1 or "none" not in faults:
-        plot("by-fault.png", rate_chart("success by fault", [(k, v[0], v[1]) for k, v in sorted(faults.items())]),
+        plot("fault", "by-fault.png", rate_chart("success by fault", [(k, v[0], v[1]) for k, v in sorted(faults.items())]),
              "success by fault")
     failed = [r for r in rows if r["status"] != SUCCESS]
     reasons = Counter(f"{r['status']}: {normalise_reason(r['reason'])}" for r in failed)
-    plot("failure-reasons.png", count_chart(f"failure reasons ({len(failed)} episodes not SUCCESS)", reasons.most_common()),
+    plot("reasons", "failure-reasons.png", count_chart(f"failure reasons ({len(failed)} episodes not SUCCESS)", reasons.most_common()),
          "failure reasons")
     for key, dist in spec.randomized().items():
         groups = parameter_groups(rows, key, dist)
         if groups:
-            plot(f"param-{key.replace('.', '-')}.png", rate_chart(f"success against {key}", groups, key),
+            plot("params", f"param-{key.replace('.', '-')}.png", rate_chart(f"success against {key}", groups, key),
                  f"success against {key} ({dist.describe()})")
 
     s = summary
@@ -317,6 +328,7 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
     for kind, (k, n) in sorted(kinds.items()):
         body.append(f'<tr data-kind="{_e(kind)}"><td>{_e(kind)}</td>{_rate_cells(k, n)}</tr>')
     body.append("</table>")
+    body.append(figures("kind"))
     body.append("<h2>By fault</h2><table id=\"by-fault\"><tr><th>fault</th><th>expected</th><th>episodes</th>"
                 "<th>SUCCESS</th><th>rate</th><th>95% Wilson</th><th>not SUCCESS, by status</th></tr>")
     for name, (k, n) in sorted(faults.items()):
@@ -326,12 +338,14 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
                     f"<td>{_e(', '.join(f'{st} {c}' for st, c in sorted(statuses.items())))}</td></tr>")
     body.append("</table>")
 
-    body.append("<h2>Plots</h2><div class=\"plots\">")
-    body += [f'<figure style="display:inline-block;margin:0"><img src="plots/{_e(name)}" alt="{_e(caption)}">'
-             f'<figcaption class="muted">{_e(caption)}</figcaption></figure>' for name, caption in images]
-    body.append("</div>")
+    body.append(figures("fault"))
 
-    body.append('<h2>Failure reasons</h2><table id="reasons"><tr><th>count</th><th>status: reason (numbers as #)</th>'
+    body.append("<h2>Success against each randomized parameter</h2><p class=\"muted\">Binned rate with its 95 % Wilson "
+                "interval; a colour counts by the mean of its r, g, b.</p>")
+    body.append(figures("params"))
+    body.append("<h2>Failure reasons</h2>")
+    body.append(figures("reasons"))
+    body.append('<table id="reasons"><tr><th>count</th><th>status: reason (numbers as #)</th>'
                 "<th>episodes</th></tr>")
     for reason, count in reasons.most_common():
         idx = [r["idx"] for r in failed if f"{r['status']}: {normalise_reason(r['reason'])}" == reason]
@@ -381,7 +395,7 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
 
 def _episode_table(table_id: str, rows: list[dict]) -> str:
     out = [f'<table id="{table_id}"><tr><th>episode</th><th>seed</th><th>status</th><th>reason</th><th>door deg final / max</th>'
-           "<th>peak N</th><th>episode s</th><th>faults</th><th>recording</th><th>rerun</th></tr>"]
+           "<th>peak N</th><th>episode s</th><th>faults</th><th>recording</th></tr>"]
     for r in rows:
         rec = f'<a href="{_e(r["recording"])}">{_e(r["recording"])}</a>' if r["recording"] else ""
         if r["reproduced"] is not None:
@@ -390,6 +404,7 @@ def _episode_table(table_id: str, rows: list[dict]) -> str:
                    f'<td class="status">{_e(r["status"])}</td><td>{_e(r["reason"])}</td>'
                    f'<td class="n">{_f(r["door_angle_deg"])} / {_f(r["max_door_angle_deg"])}</td>'
                    f'<td class="n peak">{_f(r["peak_force_n"])}</td><td class="n">{_f(r["episode_s"], 2)}</td>'
-                   f"<td>{_e(', '.join(r['faults']))}</td><td>{rec}</td><td><code>{_e(r['command'])}</code></td></tr>")
+                   f"<td>{_e(', '.join(r['faults']))}</td><td>{rec}</td></tr>"
+                   f'<tr class="command"><td></td><td colspan="8"><code>{_e(r["command"])}</code></td></tr>')
     out.append("</table>")
     return "\n".join(out)

@@ -9,3 +9,6 @@ from .filters import ForceTare as ForceTare
 from .filters import GraspMonitor as GraspMonitor
 from .filters import GraspState as GraspState
 from .filters import GraspStatus as GraspStatus
+from .filters import ForceSample as ForceSample
+from .filters import WrenchConditioner as WrenchConditioner
+from .filters import force_governor as force_governor

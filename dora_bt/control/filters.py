@@ -6,6 +6,11 @@
   (the pressed lever's spring alone puts about 8 N on the wrist sensor).
 * :class:`GraspMonitor` -- a settable force limit and lost-grasp detection, fed plain
   numbers by the behaviour layer.
+* :class:`WrenchConditioner` -- what a contact controller does with its F/T stream before
+  it trusts it: a silent sensor (no new reading) is noticed, the bias is tared in the
+  sensor's own frame, single-sample spikes are rejected and a bias step is tared away.
+* :func:`force_governor` -- the speed scale that keeps a position-controlled arm under
+  its force limit instead of overshooting it.
 
 All forces follow :class:`dora_bt.interface.Wrench`: the force the *environment
 applies to the hand*, in N, here expressed in the world frame.
@@ -186,3 +191,116 @@ class GraspMonitor:
                 self._latched = GraspStatus(state, stamp, message)
                 return self._latched
         return GraspStatus(GraspState.OK, stamp)
+
+
+@dataclass(frozen=True)
+class ForceSample:
+    """One conditioned F/T reading (:class:`WrenchConditioner`).
+
+    ``force_world`` (N): tared, spikes rejected, in the world frame; ``taring``: the bias
+    is still being captured (hold the hand still); ``stale_s``: how long ago the sensor
+    delivered its last new reading (s); ``event``: what the conditioner noticed on this
+    sample (a bias step tared away), or ``None``.
+    """
+
+    force_world: np.ndarray
+    taring: bool
+    stale_s: float
+    event: str | None = None
+    tared_world: np.ndarray | None = None  # N, the newest sample tared, without the median (for a control law)
+    rise: float = 0.0  # N, how much |F| of the newest sample (before the median) rose over the one before
+    rise_before: float = 0.0  # N, how much the sample before rose over its own predecessor
+
+
+class WrenchConditioner:
+    """An F/T stream made fit for a force limit, fed at the control rate.
+
+    * Silence: a reading whose stamp does not advance is stale; ``stale_s`` says for how
+      long (a driver that stopped publishing, a dead sensor). The caller decides when
+      that is too long (:attr:`silent_after`).
+    * Tare: the mean of the first ``tare_samples`` readings, in the *sensor* frame, so
+      that a sensor offset stays tared while the hand turns about the vertical (the
+      gripper's weight does too: it lies along the turn's axis).
+    * Spikes: the median of the last three samples per axis. A single-sample spike
+      never reaches the output; the price is one sample (10 ms at 100 Hz) of delay. For
+      limits and monitors: inside a control loop the median's lag, with the loop's own
+      low-pass, made the door law's radial force ring (36 N instead of 5 N on a push
+      door); laws take ``tared_world``, the same reading without it.
+    * Bias steps: three flat samples, then two flat samples ``step_threshold`` N or more
+      away from them, is taken for a jump of the sensor, not of the load: the difference
+      is added to the bias and reported as an ``event``. Contact makes such jumps too,
+      smaller: the pads' stick-slip on a lever bar while a door swings shows 8-12 N
+      flat-to-flat jumps with the hand's motion smooth to 0.05 mm, so the hand's
+      kinematics cannot tell them apart, and the threshold sits above them (20 N).
+      A smaller sensor step stays in the reading, inside the force limit's margin.
+    """
+
+    silent_after = 0.05  # s without a new reading: five missed samples at 100 Hz
+
+    def __init__(self, tare_samples: int = 10, step_threshold: float = 20.0, flat_tolerance: float = 3.0):
+        if tare_samples < 1:
+            raise InvalidSpec("WrenchConditioner", "tare_samples", tare_samples, ">= 1")
+        self.tare_samples = int(tare_samples)
+        self.step_threshold, self.flat_tolerance = float(step_threshold), float(flat_tolerance)
+        self._sum = np.zeros(3)
+        self._count = 0
+        self._history: list[np.ndarray] = []  # tared sensor-frame samples, newest last
+        self._last_stamp: float | None = None
+        self._stale_since: float | None = None
+        self.steps_tared = 0
+
+    @property
+    def taring(self) -> bool:
+        return self._count < self.tare_samples
+
+    def _flat(self, samples: list[np.ndarray]) -> tuple[bool, np.ndarray]:
+        med = np.median(np.array(samples), axis=0)
+        return all(float(np.linalg.norm(x - med)) <= self.flat_tolerance for x in samples), med
+
+    def update(self, force_sensor: np.ndarray, R_world_sensor: np.ndarray, stamp: float, t: float) -> ForceSample:
+        """One reading: the force in the sensor frame (3,), the sensor's orientation, the
+        reading's stamp and the time now (s)."""
+        f = np.asarray(force_sensor, dtype=float).reshape(3)
+
+        if self._last_stamp is not None and stamp <= self._last_stamp:
+            stale = t - self._last_stamp
+        else:
+            stale, self._last_stamp = 0.0, float(stamp)
+        event = None
+        if self.taring:
+            self._sum += f
+            self._count += 1
+        tared = f - self._sum / self._count
+        if stale == 0.0:  # only new readings enter the history
+            self._history = (self._history + [tared])[-5:]
+        h = self._history
+        if not self.taring and len(h) == 5:
+            flat_before, before = self._flat(h[:3])
+            flat_after, after = self._flat(h[3:])
+            jump = after - before
+            if flat_before and flat_after and float(np.linalg.norm(jump)) >= self.step_threshold:
+                self._sum += jump * self._count
+                self._history = [x - jump for x in h[3:]]
+                self.steps_tared += 1
+                event = (f"F/T reading jumped by {np.linalg.norm(jump):.1f} N in one sample, flat before and after: "
+                         f"a bias step, tared away")
+                h = self._history
+        recent = np.array(h[-3:]) if h else tared[None]
+        force = np.median(recent, axis=0) if len(recent) == 3 else recent[-1]
+        rise = float(np.linalg.norm(h[-1]) - np.linalg.norm(h[-2])) if len(h) >= 2 else 0.0
+        before = float(np.linalg.norm(h[-2]) - np.linalg.norm(h[-3])) if len(h) >= 3 else 0.0
+        R = np.asarray(R_world_sensor)
+        return ForceSample(R @ force, self.taring, float(stale), event, R @ (f - self._sum / self._count), rise, before)
+
+
+def force_governor(force: float, limit: float, margin: float = 0.3) -> float:
+    """Speed scale in [0, 1] for a motion against a force limit: 1 below
+    ``(1 - margin) * limit``, falling linearly to 0 at the limit.
+
+    A position-controlled arm pushing into something stiff builds force at its speed
+    times the stiffness (600 N/s at 0.03 m/s into a latched door); a limit checked
+    after the fact overshoots by that rate times the detection delay. Scaling the speed
+    by the remaining margin makes the force approach the limit instead of crossing it."""
+    if not limit > 0:
+        raise InvalidSpec("force_governor", "limit", limit, "> 0 N")
+    return float(min(1.0, max(0.0, (limit - force) / (margin * limit))))

@@ -41,12 +41,12 @@ import numpy as np
 from ..control import (
     AdaptiveConfig,
     AdaptiveDoorController,
-    ButterworthLowPass,
     ControlError,
     ControlOutput,
-    ForceTare,
     GraspMonitor,
     GraspState,
+    WrenchConditioner,
+    force_governor,
 )
 from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
@@ -394,51 +394,253 @@ class Grasp(Skill):
 
 
 class Unlatch(Skill):
-    """Turn the lever down by ``angle`` rad about the spindle axis at ``rate`` rad/s,
-    the gripper rolling with it, and keep it pressed (the set-point persists).
+    """Press the lever down along its arc until the door gives, feeling for the latch.
 
-    The lever's release angle is not known to the robot: ``angle`` (default 0.5 rad)
-    is past the usual 0.35 rad and short of the lever's stop. ``T_pressed`` is the
-    hand pose at the end of the turn (the start of the pull).
+    The lever's release angle is not known to the robot (DoorSpec's doors release
+    anywhere from 0.1 to 0.7 rad). The lever turns about the spindle axis, the gripper
+    rolling with it, inside the robot's 100 Hz loop (:class:`_UnlatchLaw`):
+
+    1. press to ``angle`` rad (at ``rate`` rad/s, slowing as the force nears ``press_force``);
+    2. test the door's give: with the lever held, move the hand ``give_travel`` m the way
+       the door opens (pull: towards the robot). A released door follows: the hand
+       travels the distance under a few N (the hinge's friction). A latched one does
+       not: the arm's stiffness turns a few mm into ``give_force`` N and the test stops;
+    3. no give: back to the pressed pose, press ``step`` rad further, test again, up to
+       ``max_angle`` or the lever's end stop, felt as the force reaching ``press_force``
+       before the press did.
+
+    Success once the door gave; the hand holds there (``T_pressed``), lever pressed.
+    Failure, after letting go and backing off, when the door does not give with the
+    lever at its stop or ``max_angle`` (``"latch did not release"``), when the lever's
+    spring alone would need more than ``press_force`` before any lever releases
+    (``"lever too stiff"``: the force grew with the press from the start, instead of
+    jumping at a stop), or when the F/T sensor falls silent. ``fault_kind`` names which:
+    ``"latched"``, ``"stiff_lever"``, ``"ft_silent"``.
     """
 
     name = "unlatch"
 
-    def __init__(self, target: DoorTarget, angle: float = 0.5, rate: float = 0.6, tol_m: float = 0.008,
-                 yaw: float | None = None, timeout: float = 5.0):
+    def __init__(self, target: DoorTarget, angle: float = 0.5, rate: float = 0.6, yaw: float | None = None,
+                 step: float = 0.15, max_angle: float = 1.3, press_force: float = 60.0, give_force: float = 30.0,
+                 give_travel: float = 0.02, give_speed: float = 0.02, backoff: float = 0.12, timeout: float = 20.0):
         super().__init__()
-        self.target, self.angle, self.rate, self.tol_m, self.timeout = target, angle, rate, tol_m, timeout
+        if not 0 < angle <= max_angle:
+            raise InvalidSpec("Unlatch", "angle", angle, f"in (0, max_angle={max_angle}] rad")
+        for key, value in (("rate", rate), ("step", step), ("press_force", press_force), ("give_force", give_force),
+                           ("give_travel", give_travel), ("give_speed", give_speed)):
+            if not value > 0:
+                raise InvalidSpec("Unlatch", key, value, "> 0")
+        self.target, self.angle, self.rate, self.timeout = target, float(angle), float(rate), timeout
+        self.step, self.max_angle = float(step), float(max_angle)
+        self.press_force, self.give_force = float(press_force), float(give_force)
+        self.give_travel, self.give_speed, self.backoff = float(give_travel), float(give_speed), backoff
         self.yaw = resolve_grasp_yaw(target, yaw)
         self.T_grasp: np.ndarray | None = None
         self.T_pressed: np.ndarray | None = None
-        self.lever_angle_cmd = 0.0
+        self.fault_kind: str | None = None
+        self._law: _UnlatchLaw | None = None
+        self._release: Release | None = None
 
-    def pose_at(self, theta: float) -> np.ndarray:
+    @property
+    def lever_angle_cmd(self) -> float:
+        return 0.0 if self._law is None else self._law.theta
+
+    @property
+    def peak_force_n(self) -> float:
+        return 0.0 if self._law is None else self._law.peak_force
+
+    @property
+    def events(self) -> list[str]:
+        return [] if self._law is None else self._law.events
+
+    def pose_at(self, theta: float, give: float = 0.0) -> np.ndarray:
+        """The hand with the lever turned down ``theta`` rad, moved ``give`` m the way the
+        door opens."""
         tg = self.target
         axis = np.cross(Z_WORLD, tg.lever_dir_world)
         R = _rotation(axis, theta)
         s = tg.spindle_world
         T = np.eye(4)
         T[:3, :3] = R @ self.T_grasp[:3, :3]
-        T[:3, 3] = s + R @ (self.T_grasp[:3, 3] - s)
+        T[:3, 3] = s + R @ (self.T_grasp[:3, 3] - s) + give * tg.n_open_world
         return T
 
     def _start(self, robot: Robot) -> None:
         # Start from the commanded grasp pose, not the measured one: the set-point is
         # where the bar is believed to be, the measurement sags under the lever spring.
         self.T_grasp = self.target.grasp_pose(self.yaw)
-        self.T_pressed = self.pose_at(self.angle)
-        self.lever_angle_cmd = 0.0
-        robot.command_hand(self.T_grasp)
+        self.T_pressed = None
+        self.fault_kind, self._release = None, None
+        self._law = _UnlatchLaw(self, robot)
+        robot.run_hand_controller(self._law)
 
     def _poll(self, robot: Robot) -> SkillResult:
-        self.lever_angle_cmd = min(self.angle, self.rate * (robot.time - self.t_start))
-        robot.command_hand(self.pose_at(self.lever_angle_cmd))
-        dp, _ = _pose_error(robot.hand_pose(), self.T_pressed)
-        msg = f"unlatch: lever at {math.degrees(self.lever_angle_cmd):.0f} deg (cmd), {dp * 1e3:.1f} mm to go"
-        if self.lever_angle_cmd >= self.angle and dp <= self.tol_m:
-            return SkillResult(SUCCESS, msg)
-        return SkillResult(RUNNING, msg)
+        law = self._law
+        if self._release is not None:
+            r = self._release.poll(robot)
+            if r.status == RUNNING:
+                return SkillResult(RUNNING, f"unlatch: letting go: {r.message}")
+            return SkillResult(FAILURE, f"unlatch: {law.fault}; " + _let_go_text(r))
+        if law.fault is not None:
+            self.fault_kind = law.fault_kind
+            self.timeout += 10.0  # the release has its own timeout
+            self._release = Release(backoff=self.backoff)
+            self._release.start(robot)
+            return SkillResult(RUNNING, f"unlatch: {law.fault}; letting go")
+        if law.gave:
+            self.T_pressed = law.T_goal.copy()
+            return SkillResult(SUCCESS, f"unlatch: the door gave {law.give_measured * 1e3:.0f} mm with the lever at "
+                                        f"{math.degrees(law.theta):.0f} deg ({law.tests} test(s))")
+        return SkillResult(RUNNING, f"unlatch: {law.phase}, lever at {math.degrees(law.theta):.0f} deg (cmd), "
+                                    f"|F| {law.f_norm:.0f} N")
+
+    def abort(self, robot: Robot) -> None:
+        if self._law is not None:
+            self._law.hold()
+        robot.stop()
+
+
+def _let_go_text(release: SkillResult) -> str:
+    """The end of a failure's reason: whether the hand let go cleanly."""
+    return "let go" if release.status == SUCCESS else f"letting go failed ({release.message})"
+
+
+class _UnlatchLaw:
+    """:class:`Unlatch`'s press-and-feel, a HandController run in the robot's 100 Hz loop.
+
+    Phases: ``tare`` (hold still, capture the sensor's bias), ``press`` (turn the lever
+    to the current target angle), ``retare`` (hold, capture the load of the pressed
+    lever), ``test`` (move the way the door opens until it travelled ``give_travel`` or
+    the force reached ``give_force``), ``return`` (back to the pressed pose), ``hold``.
+    """
+
+    TARE_S = 0.1
+
+    def __init__(self, skill: Unlatch, robot: Robot):
+        self.skill, self.robot = skill, robot
+        self.theta, self.target_theta = 0.0, skill.angle
+        self.give, self.give_measured, self.tests = 0.0, 0.0, 0
+        self.phase, self._t_phase = "tare", robot.time
+        n = round(self.TARE_S * 100)
+        self.force = WrenchConditioner(tare_samples=n)  # tared at the grasp: the press's load
+        self.force_test = WrenchConditioner(tare_samples=n)  # tared before each test: the door's give
+        self.T_goal = skill.pose_at(0.0)
+        self.f_norm, self.peak_force = 0.0, 0.0
+        self.events: list[str] = []
+        self.fault: str | None = None
+        self.fault_kind: str | None = None
+        self.gave = False
+        self.at_stop = False
+        self._press: list[tuple[float, float]] = []  # (theta, |F|) of the press, from the start
+        self._p_test0: np.ndarray | None = None
+        self._scale = 1.0
+        self._over = 0
+
+    def hold(self) -> None:
+        self.phase = "hold"
+
+    def _fail(self, kind: str, message: str) -> None:
+        if self.fault is None:
+            self.fault_kind, self.fault = kind, message
+        self.phase = "hold"
+
+    def _enter(self, phase: str, t: float) -> None:
+        self.phase, self._t_phase = phase, t
+        if phase == "retare":
+            self.force_test = WrenchConditioner(tare_samples=round(self.TARE_S * 100))
+
+    def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
+        sk = self.skill
+        sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        test = self.force_test.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        f = self.f_norm = float(np.linalg.norm(sample.force_world))
+        if sample.event:
+            self.events.append(sample.event)
+        self.peak_force = max(self.peak_force, f)
+        if self.phase == "hold" or self.gave:
+            return self.T_goal, False
+        if sample.stale_s > self.force.silent_after:
+            self._fail("ft_silent", f"F/T sensor silent: no new reading for {sample.stale_s:.2f} s")
+            return self.T_goal, False
+        if self.phase in ("tare", "retare"):
+            if not (sample.taring if self.phase == "tare" else test.taring):
+                self._enter("press" if self.phase == "tare" else "test", t)
+                if self.phase == "test":
+                    self._p_test0 = T_world_hand[:3, 3].copy()
+                    self.give = 0.0
+                    self.tests += 1
+            return self.T_goal, False
+        if self.phase == "press":
+            # The press's force is measured from the tare at the grasp: the lever's spring.
+            self._over = self._over + 1 if f >= sk.press_force else 0
+            if self._over >= 2:
+                return self._felt_resistance(t)
+            scale = self._scale = min(force_governor(f, sk.press_force, margin=0.4), self._scale + dt)
+            self.theta = min(self.target_theta, self.theta + sk.rate * scale * dt)
+            self._press.append((self.theta, f))
+            self.T_goal = sk.pose_at(self.theta)
+            if self.theta >= self.target_theta:
+                self._enter("retare", t)
+            return self.T_goal, False
+        if self.phase == "test":
+            f = float(np.linalg.norm(test.force_world))  # the change since the lever was pressed
+            travelled = float((T_world_hand[:3, 3] - self._p_test0) @ sk.target.n_open_world)
+            self.give_measured = travelled
+            if travelled >= sk.give_travel:
+                self.gave = True
+                self.events.append(f"the door gave {travelled * 1e3:.0f} mm with the lever at "
+                                   f"{math.degrees(self.theta):.0f} deg")
+                return self.T_goal, False
+            self._over = self._over + 1 if f >= sk.give_force else 0
+            if self._over >= 2 or self.give >= sk.give_travel + 0.015:
+                self.events.append(f"no give at lever {math.degrees(self.theta):.0f} deg: {travelled * 1e3:.1f} mm "
+                                   f"under {f:.0f} N")
+                self._over = 0
+                self._enter("return", t)
+                return self.T_goal, False
+            self.give += sk.give_speed * force_governor(f, sk.give_force, margin=0.5) * dt
+            self.T_goal = sk.pose_at(self.theta, self.give)
+            return self.T_goal, False
+        if self.phase == "return":
+            self.give = max(0.0, self.give - sk.give_speed * 2 * dt)
+            self.T_goal = sk.pose_at(self.theta, self.give)
+            if self.give == 0.0 and t - self._t_phase > 0.2:
+                if self.at_stop or self.theta >= sk.max_angle - 1e-9:
+                    where = "at its stop" if self.at_stop else f"to {math.degrees(sk.max_angle):.0f} deg"
+                    self._fail("latched", f"latch did not release: the lever is pressed {where} "
+                                          f"({math.degrees(self.theta):.0f} deg) and the door does not give")
+                else:
+                    self.target_theta = min(sk.max_angle, self.theta + sk.step)
+                    self._enter("press", t)
+            return self.T_goal, False
+        return self.T_goal, False
+
+    def _felt_resistance(self, t: float):
+        """The press met ``press_force``: the lever's stop, or a spring too stiff for the grip.
+
+        A stop is a knee: the force jumps in the last few degrees. A stiff spring's force
+        grows with the press from the start: extrapolated from the first 80 % of the
+        press, it would reach ``press_force`` within the press angle."""
+        sk = self.skill
+        thetas = np.array([p[0] for p in self._press]) if self._press else np.zeros(1)
+        forces = np.array([p[1] for p in self._press]) if self._press else np.zeros(1)
+        early = thetas <= 0.8 * self.theta
+        slope = float(forces[early][-1] / max(thetas[early][-1], 1e-3)) if early.any() and thetas[early][-1] > 0.02 \
+            else float("inf")
+        predicted = slope * self.theta
+        if predicted >= 0.6 * sk.press_force:
+            self._fail("stiff_lever", f"lever too stiff: {self.f_norm:.0f} N at {math.degrees(self.theta):.0f} deg "
+                                      f"of press, the force growing {slope * 0.0175:.1f} N/deg from the start, "
+                                      f"and the latch has not released")
+            return self.T_goal, False
+        self.at_stop = True
+        self.theta = max(0.0, self.theta - 0.05)  # ease off the stop before testing
+        self.target_theta = self.theta
+        self.T_goal = sk.pose_at(self.theta)
+        self.events.append(f"lever at its stop at about {math.degrees(self.theta + 0.05):.0f} deg")
+        self._over = 0
+        self._enter("retare", t)
+        return self.T_goal, False
 
 
 @dataclass
@@ -462,6 +664,8 @@ class OpenTrace:
 class _OpenLaw:
     """The :class:`dora_bt.world.HandController` run inside the robot's control loop."""
 
+    REFLEX_RISE = 25.0  # N over two samples (20 ms): an impact, not the pads' 8-12 N stick-slip
+
     def __init__(self, skill: "AdaptiveOpen", robot: Robot, T_start: np.ndarray, grasp_width: float):
         cfg = skill.config
         self.skill, self.robot = skill, robot
@@ -470,17 +674,22 @@ class _OpenLaw:
         self.R0 = T_start[:3, :3].copy()
         self.p_cmd = T_start[:3, 3].copy()
         self.T_hold: np.ndarray | None = None
-        self.tare = ForceTare(cfg.tare_samples)
-        self.filter = ButterworthLowPass(cfg.filter_cutoff_hz)
+        self.force = WrenchConditioner(cfg.tare_samples)
         # The pads creep into the bar by a few mm under the 40 N grip and the lever's
         # roll; a handle that slipped out lets the fingers collapse to ~0.
         drop = max(0.004, grasp_width - skill.lost_width)
-        self.monitor = GraspMonitor(grasp_width, force_limit=skill.force_limit, width_drop=drop)
+        self.monitor = GraspMonitor(grasp_width, force_limit=skill.force_limit, width_drop=drop, persist_s=0.03)
         self.fault: str | None = None
         self.fault_kind: str | None = None
         self.fault_time: float | None = None
         self.reached = False
         self.t_reached = math.inf
+        self.peak_force = 0.0  # N, |conditioned force| over every tick, holding included
+        self.events: list[str] = []
+        self._stalled_since: float | None = None
+        self._scale = 1.0
+        self._arm_only = False  # after an impact or a stop: the base halts, the arm alone holds the hand
+        self._impact: tuple[float, float, float] | None = None  # (t, door angle deg, rise N) of the last impact
         # Travel of the hand along its path (m, horizontal): a 90 deg opening sweeps about
         # radius * pi/2 whatever the hinge estimate does; see AdaptiveOpen.
         self.radius0 = float(np.linalg.norm((T_start[:3, 3] - tg.p_hinge_world)[:2]))
@@ -492,28 +701,95 @@ class _OpenLaw:
         self.T_hold = T_world_hand.copy()
         if self.skill.base == "follow":
             self.robot.command_base(0.0, 0.0)
+        if kind is not None:
+            self._arm_only = True  # a fault: stop the base, whose momentum would load the grasp
+        if kind in ("force_limit", "blocked"):
+            # Let go now, from the control loop: a door pushed shut harder than the limit
+            # keeps loading the hand until the fingers open (the Release skill follows).
+            self.robot.command_gripper(GRIPPER_OPEN)
         if kind is not None and self.fault is None:
             self.fault_kind, self.fault, self.fault_time = kind, message, t
 
+    def _yield(self, force: np.ndarray, dt: float) -> np.ndarray:
+        """Set-point velocity that gives way to a force above 90 % of the limit (m/s,
+        along the force the environment applies: a door pushed shut by a person, a
+        closer stronger than the grip can hold, moves the hand instead of loading it)."""
+        f = float(np.linalg.norm(force))
+        excess = f - 0.9 * self.skill.force_limit
+        return np.zeros(3) if excess <= 0 else 0.003 * excess * force / f
+
     def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
+        sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        force = sample.force_world
+        f_norm = float(np.linalg.norm(force))
+        self.peak_force = max(self.peak_force, f_norm)
+        if sample.event:
+            self.events.append(sample.event)
+        whole_body = self.skill.base == "whole_body" and not self._arm_only
         if self.T_hold is not None:
-            return self.T_hold, self.skill.base == "whole_body"
-        f_raw = wrench.force_world
-        force = self.filter.update(self.tare.update(f_raw), dt)
+            self.T_hold[:3, 3] += self._yield(force, dt) * dt
+            return self.T_hold, whole_body
+        if sample.stale_s > self.force.silent_after:
+            self._stop(T_world_hand, "ft_silent", f"F/T sensor silent: no new reading for {sample.stale_s:.2f} s", t)
+            return self.T_hold, whole_body
         status = self.monitor.update(t, force, self.robot.gripper_width())
         if not status.ok:
             kind = "force_limit" if status.state is GraspState.FORCE_LIMIT else "lost_grasp"
-            self._stop(T_world_hand, kind, status.message, t)
-            return self.T_hold, self.skill.base == "whole_body"
+            message = status.message
+            if kind == "force_limit" and self._impact is not None and t - self._impact[0] < 1.0:
+                # The door stopped dead just before: that is what the force says.
+                kind, message = "blocked", (f"door blocked at {self._impact[1]:.0f} deg (estimated): it stopped dead "
+                                            f"(|F| rose {self._impact[2]:.0f} N in 20 ms) and the force reached the "
+                                            f"limit ({status.message})")
+            self._stop(T_world_hand, kind, message, t)
+            return self.T_hold, whole_body
         try:
-            out = self.ctrl.update(T_world_hand[:3, 3], f_raw, dt)
+            out = self.ctrl.update(T_world_hand[:3, 3], sample.tared_world, dt)  # filtered in there, no median
         except ControlError as e:
             self._stop(T_world_hand, "control", str(e), t)
-            return self.T_hold, self.skill.base == "whole_body"
+            return self.T_hold, whole_body
         self.skill.last_output = out
         self.travel += float(np.linalg.norm((T_world_hand[:3, 3] - self._p_prev)[:2]))
         self._p_prev = T_world_hand[:3, 3].copy()
-        self.p_cmd = self.p_cmd + out.v_ref * dt
+        # The scale drops at once and recovers at 1/s: against a stiff constraint (a
+        # latched door: 27 kN/m) a scale that came straight back would lurch the hand in
+        # again and the force would ring around the limit.
+        # The governor stops the hand at 90 % of the limit: the rest is headroom for what
+        # the arm and the base are still carrying when it does.
+        scale = self._scale = min(force_governor(f_norm, 0.9 * self.skill.force_limit, margin=0.4), self._scale + dt)
+        rise2 = sample.rise + sample.rise_before
+        if sample.rise_before > 10.0 and rise2 > self.REFLEX_RISE and not self._arm_only:
+            # Two samples up, one after the other (a spike of the sensor is one sample): an impact.
+            # An impact (the leaf met something): the set-point runs a few mm ahead of the
+            # hand, and that lag alone would add ~100 N. Pull it back to where the hand is.
+            # A base backing away (whole-body) would keep loading the grasp: stop it; the
+            # arm-only IK keeps the hand where it is while the base comes to rest.
+            self.p_cmd = T_world_hand[:3, 3].copy()
+            scale = self._scale = 0.0
+            self._impact = (t, math.degrees(out.door_angle_est), rise2)
+            if whole_body:
+                self._arm_only, whole_body = True, False
+                self.events.append(f"impact: |F| rose {rise2:.0f} N in 20 ms; base stopped, arm only")
+        if scale < 0.25 and f_norm > 0.6 * self.skill.force_limit and not out.taring:
+            # Held back by the force (the door stopped moving): a person pushing it shut
+            # lets go; an obstacle or a latch does not.
+            self._stalled_since = t if self._stalled_since is None else self._stalled_since
+            if t - self._stalled_since >= self.skill.stall_s:
+                angle = math.degrees(out.door_angle_est)
+                if angle < 2.0:
+                    kind, msg = "stuck", (f"door does not give: {f_norm:.0f} N for {self.skill.stall_s:.0f} s "
+                                          f"at {angle:.1f} deg (estimated)")
+                else:
+                    kind, msg = "blocked", (f"door blocked at {angle:.0f} deg (estimated): it has not moved for "
+                                            f"{self.skill.stall_s:.0f} s under {f_norm:.0f} N")
+                self._stop(T_world_hand, kind, msg, t)
+                return self.T_hold, whole_body
+        else:
+            self._stalled_since = None
+        if self._arm_only and self.T_hold is None and scale >= 0.9 and self.skill.base == "whole_body":
+            self._arm_only = False  # the load is gone (a push that ended): the base takes part again
+            self.events.append("load gone: whole-body motion again")
+        self.p_cmd = self.p_cmd + (out.v_ref * scale + self._yield(force, dt)) * dt
         T = np.eye(4)
         T[:3, :3] = _rotation(Z_WORLD, out.hand_yaw_world) @ self.R0
         T[:3, 3] = self.p_cmd
@@ -525,7 +801,7 @@ class _OpenLaw:
         tr.v_ref.append(out.v_ref)
         tr.v_ref_no_feedback.append(out.v_ref_no_feedback)
         tr.f_radial.append(out.f_radial)
-        tr.force_norm.append(float(np.linalg.norm(force)))
+        tr.force_norm.append(f_norm)
         tr.door_angle_est.append(out.door_angle_est)
         if out.door_angle_est >= self.skill.target_angle + self.skill.angle_margin:
             need = self.skill.min_travel_frac * self.radius0 * self.skill.target_angle
@@ -534,13 +810,13 @@ class _OpenLaw:
                 # not the door: fail rather than report an open door.
                 self._stop(T_world_hand, "estimate", f"door angle estimate {math.degrees(out.door_angle_est):.0f} deg "
                            f"but the hand travelled only {self.travel:.2f} m (< {need:.2f} m)", t)
-                return self.T_hold, self.skill.base == "whole_body"
+                return self.T_hold, whole_body
             self.reached = True
             self.t_reached = t
             self._stop(T, None, None, t)
         if self.skill.base == "follow":
             self._follow(T_world_hand)
-        return T, self.skill.base == "whole_body"
+        return T, whole_body
 
     def _follow(self, T_world_hand: np.ndarray) -> None:
         """Base servo (no sideways motion) that keeps the hand between ``reach`` m
@@ -599,8 +875,22 @@ class AdaptiveOpen(Skill):
     Success when the door angle estimated by the law (the hand's sweep about the
     current hinge estimate) reaches ``target_angle + angle_margin`` (rad; 90 + 5 deg:
     with a 30 % hinge offset the estimate still reads 2-4 deg high at 90 deg).
+    The force limit holds. The wrist's force is conditioned first
+    (:class:`dora_bt.control.WrenchConditioner`: tared in the sensor frame, single-sample
+    spikes rejected, a bias step tared away, a silent sensor noticed). The hand's speed
+    then scales down as |F| nears 90 % of the limit (:func:`dora_bt.control.force_governor`),
+    and above that the set-point gives way along the force. A latched door, an obstacle
+    or a person pushing back brings the hand to a stop below the limit, rather than
+    through it. An impact (|F| up 25 N over two samples, one after the other) stops the
+    base at once (whole-body motion resumes once the load is gone): a base backing away
+    at 0.1 m/s would otherwise keep loading the grasp for the 0.2 s it takes to stop.
+    On the force limit the fingers open from the control loop, before the Release skill
+    backs the hand off. A stop that lasts ``stall_s`` s is a fault: ``"stuck"`` below 2 deg
+    (estimated), ``"blocked"`` beyond. A person who lets go within ``stall_s`` lets the
+    opening resume.
+
     Failure, after letting go (fingers open, hand backs off ``backoff`` m), when |F|
-    (filtered, tared) exceeds ``force_limit`` N, when the fingers collapse below
+    exceeds ``force_limit`` N for 30 ms, when the F/T sensor falls silent, when the fingers collapse below
     ``lost_width`` m (lost grasp; reported within ``GraspMonitor.persist_s`` plus one
     control tick), when the hinge estimate comes within ``min_radius`` of the hand
     (``ControlError``), when the estimated angle reaches the goal while the hand has
@@ -616,8 +906,10 @@ class AdaptiveOpen(Skill):
 
     Logging attributes: ``last_output`` (the last :class:`ControlOutput`), ``trace``
     (:class:`OpenTrace`, per control tick), ``door_angle_est`` (rad), ``fault_kind``
-    (``None``, ``"force_limit"``, ``"lost_grasp"``, ``"control"``, ``"estimate"``, ``"timeout"``),
-    ``fault_time`` and ``t_pull_start`` (s, robot time).
+    (``None``, ``"force_limit"``, ``"lost_grasp"``, ``"ft_silent"``, ``"stuck"``, ``"blocked"``,
+    ``"control"``, ``"estimate"``, ``"timeout"``), ``fault_time`` and ``t_pull_start`` (s,
+    robot time), ``peak_force_n`` (the largest conditioned |F| of any control tick, the
+    hold after a fault included) and ``events`` (what the force conditioning noticed).
     """
 
     name = "adaptive_open"
@@ -629,8 +921,9 @@ class AdaptiveOpen(Skill):
                  bearing_max: float = math.radians(40.0),
                  base_gain: float = 1.0, base_speed: float = 0.3, base_turn_rate: float = 0.2,
                  lost_width: float = 0.006, angle_margin: float = math.radians(5.0),
-                 min_travel_frac: float = 0.6):
+                 min_travel_frac: float = 0.6, stall_s: float = 3.0):
         super().__init__()
+        self.stall_s = float(stall_s)
         self.lost_width, self.angle_margin, self.min_travel_frac = lost_width, angle_margin, min_travel_frac
         if base not in ("auto", "follow", "whole_body", "fixed"):
             raise InvalidSpec("AdaptiveOpen", "base", base, "'auto', 'follow', 'whole_body' or 'fixed'")
@@ -656,6 +949,14 @@ class AdaptiveOpen(Skill):
     def door_angle_est(self) -> float:
         return 0.0 if self.last_output is None else float(self.last_output.door_angle_est)
 
+    @property
+    def peak_force_n(self) -> float:
+        return 0.0 if self._law is None else self._law.peak_force
+
+    @property
+    def events(self) -> list[str]:
+        return [] if self._law is None else self._law.events
+
     def _start(self, robot: Robot) -> None:
         T0 = self.T_start if self.T_start is not None else robot.hand_pose()
         width = self.grasp_width if self.grasp_width is not None else robot.gripper_width()
@@ -669,12 +970,11 @@ class AdaptiveOpen(Skill):
             r = self._release.poll(robot)
             if r.status == RUNNING:
                 return SkillResult(RUNNING, f"adaptive_open: letting go after {self.fault_kind}: {r.message}")
-            return SkillResult(FAILURE, f"adaptive_open: {self.fault_kind}: {self._fault_message}; "
-                                        f"released ({r.status}: {r.message})")
+            return SkillResult(FAILURE, f"adaptive_open: {self.fault_text}; " + _let_go_text(r))
         if law.fault is not None:
             self.fault_kind, self._fault_message, self.fault_time = law.fault_kind, law.fault, law.fault_time
             self._let_go(robot)
-            return SkillResult(RUNNING, f"adaptive_open: {law.fault_kind}: {law.fault}; letting go")
+            return SkillResult(RUNNING, f"adaptive_open: {self.fault_text}; letting go")
         angle = math.degrees(self.door_angle_est)
         if law.reached:
             odo = robot.odometry()
@@ -694,6 +994,15 @@ class AdaptiveOpen(Skill):
             return SkillResult(RUNNING, "adaptive_open: timed out; letting go")
         f = 0.0 if self.last_output is None else self.last_output.f_radial
         return SkillResult(RUNNING, f"adaptive_open: {angle:.1f} deg (estimated), F_r {f:.1f} N")
+
+    # How each fault kind reads in a reason (the kinds whose message says it all have none).
+    FAULT_WORDS = {"force_limit": "force limit", "lost_grasp": "grasp lost", "control": "hinge estimate lost",
+                   "estimate": "door angle estimate unreliable", "timeout": "timed out"}
+
+    @property
+    def fault_text(self) -> str:
+        words = self.FAULT_WORDS.get(self.fault_kind)
+        return f"{words}: {self._fault_message}" if words else self._fault_message
 
     def _let_go(self, robot: Robot) -> None:
         self.timeout = self.timeout + 10.0  # the release has its own timeout

@@ -41,6 +41,7 @@ ROSE_RADIUS = 0.026  # m
 STATIC = 1  # walls, floor, furniture, casing
 MOVING = 2  # door leaves and levers
 ROBOT = 4  # robot geoms: conaffinity STATIC | MOVING, no self-collision
+UNMAPPED = 8  # things not on the robot's map (a fault's obstacle): conaffinity MOVING | ROBOT
 OPEN_LIMIT = np.deg2rad(110.0)  # rad, the door stop at full opening
 
 # Ranges users may set through ``--door key=value``; (low, high) inclusive.
@@ -56,6 +57,7 @@ _RANGES = {
     "closer": (0.0, 30.0),
     "release_angle": (0.1, 0.7),
     "lever_stiffness": (0.2, 5.0),
+    "initial_angle": (0.0, 60.0),
 }
 
 
@@ -67,6 +69,8 @@ class DoorSpec:
     friction (N m), ``closer`` a return spring (N m/rad, 0 = none).
     ``release_angle`` is how far the lever must be turned down before the latch frees
     the door; ``lever_stiffness`` (N m/rad) is the lever's return spring.
+    ``initial_angle`` (degrees, as ``--door initial_angle=DEG`` takes it) leaves the door
+    ajar at the start, its latch out of the strike.
     """
 
     width: float = 0.9
@@ -83,6 +87,7 @@ class DoorSpec:
     latch: bool = True
     release_angle: float = 0.35
     lever_stiffness: float = 1.0
+    initial_angle: float = 0.0
 
     def __post_init__(self):
         for name, (lo, hi) in _RANGES.items():

@@ -65,12 +65,13 @@ class DepthDropout(Fault):
 
 @dataclass(frozen=True)
 class FtBiasStep(Fault):
-    """The F/T sensor's force reading jumps by ``force`` N (along world z) at ``at`` s."""
+    """The F/T sensor's force reading jumps by ``force`` N (along the sensor's z) at ``at`` s."""
 
     name: ClassVar[str] = "ft_bias_step"
-    expected: ClassVar[str] = "SUCCESS (a step seen as a jump with no motion is tared away)"
+    expected: ClassVar[str] = ("SUCCESS (a step of 20 N or more, flat before and after, is tared away; a smaller one "
+                               "stays inside the force limit's margin) or FAILURE: force limit (a safe stop)")
     at: float = 20.0
-    force: float = 15.0
+    force: float = 30.0
     ranges: ClassVar[dict] = {"at": (0.0, 600.0), "force": (0.0, 60.0)}
 
 
@@ -98,13 +99,15 @@ class FtDead(Fault):
 
 @dataclass(frozen=True)
 class GraspSlip(Fault):
-    """The lever bar's friction drops to ``friction`` once the door passes ``angle`` deg."""
+    """The lever bar's friction drops to ``friction`` once the door passes ``angle`` deg, for
+    ``duration`` s (a greasy bar, wiped by the slip)."""
 
     name: ClassVar[str] = "grasp_slip"
     expected: ClassVar[str] = "SUCCESS (the lost grasp is seen and the robot grasps again) or FAILURE: grasp lost"
     angle: float = 30.0
     friction: float = 0.05
-    ranges: ClassVar[dict] = {"angle": (0.0, 85.0), "friction": (0.0, 2.0)}
+    duration: float = 2.0
+    ranges: ClassVar[dict] = {"angle": (0.0, 85.0), "friction": (0.0, 2.0), "duration": (0.0, 600.0)}
 
 
 @dataclass(frozen=True)
@@ -117,18 +120,20 @@ class LockedDoor(Fault):
 
 @dataclass(frozen=True)
 class BlockedDoor(Fault):
-    """An obstacle behind the leaf stops the door at ``angle`` deg."""
+    """An obstacle behind the leaf stops the door at ``angle`` deg. ``stiffness`` (N/m) is its
+    contact's: 5 kN/m is a box of things or a padded stop; a steel post is 1e6."""
 
     name: ClassVar[str] = "blocked_door"
     expected: ClassVar[str] = "FAILURE: door blocked"
     angle: float = 40.0
-    ranges: ClassVar[dict] = {"angle": (5.0, 85.0)}
+    stiffness: float = 5000.0
+    ranges: ClassVar[dict] = {"angle": (5.0, 85.0), "stiffness": (500.0, 1e7)}
 
 
 @dataclass(frozen=True)
 class DoorPushback(Fault):
-    """A person pushes the door back: a closing torque of ``torque`` N m on the hinge for
-    ``duration`` s, once the door passes ``angle`` deg."""
+    """A person pushes the door back: a closing torque on the hinge that builds up to ``torque``
+    N m and fades (sin^2) over ``duration`` s, once the door passes ``angle`` deg."""
 
     name: ClassVar[str] = "door_pushback"
     expected: ClassVar[str] = "SUCCESS (the opening resumes) or FAILURE: force limit (a safe stop)"
@@ -163,12 +168,13 @@ class PathObstacle(Fault):
 
 @dataclass(frozen=True)
 class StiffLever(Fault):
-    """The lever's return spring is ``factor`` times stiffer (too stiff for the grip)."""
+    """The lever's return spring has ``stiffness`` N m/rad, beyond any DoorSpec lever (0.2-5):
+    at the grasp, 5 cm or so from the spindle, more than the RG2's grip holds."""
 
     name: ClassVar[str] = "stiff_lever"
     expected: ClassVar[str] = "FAILURE: lever too stiff"
-    factor: float = 8.0
-    ranges: ClassVar[dict] = {"factor": (1.0, 100.0)}
+    stiffness: float = 20.0
+    ranges: ClassVar[dict] = {"stiffness": (5.0, 500.0)}
 
 
 FAULTS: dict[str, type[Fault]] = {

@@ -22,7 +22,10 @@ import mujoco
 
 from ..errors import UnknownName
 from .door import (
+    MOVING,
+    ROBOT,
     STATIC,
+    UNMAPPED,
     WALL_THICKNESS,
     DoorLook,
     DoorNames,
@@ -31,6 +34,7 @@ from .door import (
     add_box_lid,
     add_door_assembly,
 )
+from .injection import add_fault_bodies
 from .robot import add_robot
 
 SCENES = ("workshop", "door-detect", "door-opening", "random")
@@ -101,6 +105,8 @@ def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None
         into_room = np.pi if north else 0.0  # yaw turning y_D (the opening side) into the room
         yaw = into_room if spec.opens == "pull" else into_room + np.pi
         x = 0.0 if name != "random" else float(rng.uniform(-1.5, 1.5))
+        if i == 0:
+            placed = ((x, y_wall, 0.0), yaw)
         doors.append(
             add_door_assembly(mj, spec, look, f"door{i}_", (x, y_wall, 0.0), yaw, wall_length=2 * half + 2 * WALL_THICKNESS)
         )
@@ -111,6 +117,8 @@ def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None
         add_box_lid(mj, (1.6, 2.6, 0.75), yaw=np.pi)
         _add_table(mj, (1.6, 2.6), size=(1.2, 0.7, 0.75))
     add_robot(mj)
+    if faults:
+        add_fault_bodies(mj, tuple(faults), specs[0], placed[0], placed[1], UNMAPPED, MOVING | ROBOT)
     model = mj.compile()
     d0 = doors[0]
     x0 = model.body(d0.frame_body).pos

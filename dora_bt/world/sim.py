@@ -37,6 +37,8 @@ from ..interface import (
     Wrench,
 )
 from .door import STATIC, WALL_THICKNESS
+from .faults import FAULTS, WheelSlip
+from .injection import FaultInjector, InjectorState
 from .motion import ArmIK, BaseController
 from .robot import (
     ARM_JOINTS,
@@ -120,7 +122,7 @@ class SensorNoise:
         return dataclasses.replace(self, **kwargs)
 
 
-IMPLEMENTED_FAULTS: set[str] = set()  # the faults World simulates so far
+IMPLEMENTED_FAULTS: set[str] = set(FAULTS)  # the faults World simulates (dora_bt.world.injection)
 
 
 @dataclass(frozen=True)
@@ -133,6 +135,7 @@ class WorldState:
     rng: dict
     gripper_range: np.ndarray
     last_frame: object = None
+    faults: InjectorState | None = None
 
     @property
     def time(self) -> float:
@@ -194,6 +197,7 @@ class World:
         )
         self.robot = SimRobot(self)
         self.truth = GroundTruth(self)
+        self.injector = FaultInjector(self, self.faults, seed=seed)
         self.reset()
 
     # -- episode -----------------------------------------------------------------
@@ -225,11 +229,27 @@ class World:
         self._ft_bias = np.zeros(6)
         if self.noise.ft:
             self._ft_bias = self.rng.uniform(-1, 1, 6) * np.repeat([self.noise.force_bias, self.noise.torque_bias], 3)
+        initial = np.deg2rad(self.scene.door.spec.initial_angle)
+        if initial > 0:  # a door ajar: its latch is out of the strike
+            self.data.qpos[self.model.jnt_qposadr[self.model.joint(self.scene.door.hinge_joint).id]] = initial
+            self.data.eq_active[self.model.equality(self.scene.door.latch_equality).id] = 0
         mujoco.mj_forward(self.model, self.data)
+        self.injector.reset()
 
     @property
     def time(self) -> float:
         return float(self.data.time)
+
+    def hand_pose_commanded_true(self) -> np.ndarray:
+        """Forward kinematics of the commanded joints, in the simulator's world."""
+        data = self._fk_data
+        data.qpos[:] = self._q_for_ik()
+        mujoco.mj_kinematics(self.model, data)
+        return _pose(data.site_xpos[self._hand_site], data.site_xmat[self._hand_site])
+
+    def true_base_pose(self) -> np.ndarray:
+        """(x, y, yaw) of the base in the simulator's world (not the robot's odometry)."""
+        return self.data.qpos[self._base_qpos].copy()
 
     # -- checkpoints ----------------------------------------------------------------
     _CONTROLLER_STATE = ("q_cmd", "base", "_mode", "_hand_goal", "_hand_setpoint", "_whole_body", "_controller",
@@ -252,6 +272,7 @@ class World:
             rng=copy.deepcopy(self.rng.bit_generator.state),
             gripper_range=self.model.actuator_forcerange[self._gripper_act].copy(),
             last_frame=self.robot.last_frame,
+            faults=self.injector.save(),
         )
 
     def restore_state(self, state: "WorldState") -> None:
@@ -267,6 +288,8 @@ class World:
         self.model.actuator_forcerange[self._gripper_act] = state.gripper_range
         self.robot.last_frame = state.last_frame
         self.truth._cache = None
+        if state.faults is not None:
+            self.injector.restore(state.faults)
         mujoco.mj_forward(self.model, self.data)
 
     # -- stepping ----------------------------------------------------------------
@@ -285,6 +308,8 @@ class World:
             if self._since_control == 0:
                 self._control()
                 self._update_latches()
+                if self.faults:
+                    self.injector.on_control()
             self._since_control = (self._since_control + 1) % self._steps_per_control
             # The velocity set-point follows the heading every physics step (no sideways
             # drift while turning); a base at rest with nothing commanded needs no update.
@@ -311,10 +336,13 @@ class World:
             self.q_cmd = self.q_cmd + step
         elif self._mode == "hand":
             if self._controller is not None:
+                was_whole_body = self._whole_body
                 goal, self._whole_body = self._controller.update(
                     self.time, self.robot.hand_pose(), self.robot.wrench(), dt
                 )
-                self._hand_goal = np.asarray(goal, dtype=float)
+                if was_whole_body and not self._whole_body:
+                    self.base.halt()  # the controller no longer drives the base: stop it, the arm holds the hand
+                self._hand_goal = self.robot.to_true(np.asarray(goal, dtype=float))  # the robot's frame drifts (wheel slip)
             setpoint = _approach(self._hand_setpoint, self._hand_goal, MAX_HAND_SPEED * dt, MAX_HAND_TURN * dt)
             # Arm-only IK depends on q_cmd and the set-point alone: once it has converged on
             # a set-point that stays put, the next solve would return the same zero velocity.
@@ -335,8 +363,9 @@ class World:
 
     def _update_latches(self) -> None:
         qpos = self.data.qpos
+        locked = self.injector.locked
         for eq, lever, hinge, release in self._latches:
-            if qpos[lever] >= release:
+            if qpos[lever] >= release and not locked:
                 self.data.eq_active[eq] = 0
             elif qpos[hinge] < _LATCH_ANGLE:
                 self.data.eq_active[eq] = 1  # the latch bolt snaps back into the strike
@@ -347,7 +376,7 @@ class World:
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise DoraError("hand target must be a finite 4x4 pose")
         if self._mode != "hand" or self._hand_setpoint is None:
-            self._hand_setpoint = self.robot.hand_pose_commanded()
+            self._hand_setpoint = self.hand_pose_commanded_true()
         if self._hand_goal is None or not np.array_equal(T, self._hand_goal) or whole_body != self._whole_body:
             self._ik_idle = False  # a new goal: solve again (the same goal re-sent changes nothing)
         self._mode, self._hand_goal, self._whole_body, self._controller = "hand", T, whole_body, None
@@ -359,7 +388,7 @@ class World:
             self.hold()
             return
         if self._mode != "hand" or self._hand_setpoint is None:
-            self._hand_setpoint = self.robot.hand_pose_commanded()
+            self._hand_setpoint = self.hand_pose_commanded_true()
         self._hand_goal = self._hand_setpoint
         self._mode, self._controller = "hand", controller
 
@@ -493,6 +522,17 @@ class SimRobot:
     def step(self, dt: float) -> None:
         self._w.step(dt)
 
+    # The robot's world frame is its odometry's. Without wheel slip that is the
+    # simulator's world; with it, every pose read goes through to_robot and every pose
+    # commanded through to_true (dora_bt.world.injection).
+    def to_robot(self, T_true: np.ndarray) -> np.ndarray:
+        D = self._w.injector.odom_to_true() if self._w.faults else None
+        return T_true if D is None else np.linalg.solve(D, T_true)
+
+    def to_true(self, T_robot: np.ndarray) -> np.ndarray:
+        D = self._w.injector.odom_to_true() if self._w.faults else None
+        return T_robot if D is None else D @ T_robot
+
     # sensors
     def rgbd(self) -> RGBDFrame:
         w = self._w
@@ -502,7 +542,10 @@ class SimRobot:
             depth = _noisy_depth(depth, n, w.rng)
         else:
             depth = np.where((depth >= n.depth_range[0]) & (depth <= n.depth_range[1]), depth, 0).astype(np.float32)
-        self.last_frame = RGBDFrame(rgb=rgb, depth=depth, intrinsics=w.intrinsics, T_world_camera=w.T_world_camera(), stamp=w.time)
+        if w.faults:
+            rgb, depth = w.injector.frame(rgb, depth, w.time)
+        self.last_frame = RGBDFrame(rgb=rgb, depth=depth, intrinsics=w.intrinsics,
+                                    T_world_camera=self.to_robot(w.T_world_camera()), stamp=w.time)
         return self.last_frame
 
     def wrench(self) -> Wrench:
@@ -517,12 +560,12 @@ class SimRobot:
         reading = -np.concatenate([d[w._ft_force_adr : w._ft_force_adr + 3], d[w._ft_torque_adr : w._ft_torque_adr + 3]])
         if w.noise.ft:
             reading = reading + w._ft_bias + w.rng.normal(0, 1, 6) * np.repeat([w.noise.force_std, w.noise.torque_std], 3)
-        return Wrench(
-            force=reading[:3],
-            torque=reading[3:],
-            R_world_sensor=w.data.site_xmat[w._ft_site].reshape(3, 3).copy(),
-            stamp=w.time,
-        )
+        R = w.data.site_xmat[w._ft_site].reshape(3, 3).copy()
+        if w.faults:
+            D = w.injector.odom_to_true()
+            R = R if D is None else D[:3, :3].T @ R
+            return w.injector.wrench(Wrench(force=reading[:3], torque=reading[3:], R_world_sensor=R, stamp=w.time))
+        return Wrench(force=reading[:3], torque=reading[3:], R_world_sensor=R, stamp=w.time)
 
     def joint_state(self) -> JointState:
         w = self._w
@@ -535,19 +578,21 @@ class SimRobot:
         x, y, yaw = w.data.qpos[w._base_qpos]
         vx, vy, wz = w.data.qvel[w._base_dof]
         c, s = np.cos(yaw), np.sin(yaw)
-        return BaseOdometry(float(x), float(y), float(yaw), float(c * vx + s * vy), float(wz), float(-s * vx + c * vy))
+        v, lateral = float(c * vx + s * vy), float(-s * vx + c * vy)
+        slip = w.injector.get(WheelSlip) if w.faults else None
+        if slip is not None:  # dead reckoning with slipping wheels
+            w.injector.odom_to_true()
+            x, y, yaw = w.injector.state.odom
+            v, wz = v * (1 + slip.drift), wz + slip.yaw_drift * abs(v)
+        return BaseOdometry(float(x), float(y), float(yaw), v, float(wz), lateral)
 
     def hand_pose(self) -> np.ndarray:
         w = self._w
-        return _pose(w.data.site_xpos[w._hand_site], w.data.site_xmat[w._hand_site])
+        return self.to_robot(_pose(w.data.site_xpos[w._hand_site], w.data.site_xmat[w._hand_site]))
 
     def hand_pose_commanded(self) -> np.ndarray:
         """Hand pose that the commanded joints would give (forward kinematics of q_cmd)."""
-        w = self._w
-        data = w._fk_data
-        data.qpos[:] = w._q_for_ik()
-        mujoco.mj_kinematics(w.model, data)
-        return _pose(data.site_xpos[w._hand_site], data.site_xmat[w._hand_site])
+        return self.to_robot(self._w.hand_pose_commanded_true())
 
     def gripper_width(self) -> float:
         return float(2 * self._w.data.qpos[self._w._finger_qpos])
@@ -565,7 +610,8 @@ class SimRobot:
         w.base.command(v, omega)
 
     def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False) -> None:
-        self._w.command_hand(T_world_hand, whole_body)
+        T = np.asarray(T_world_hand, dtype=float)
+        self._w.command_hand(self.to_true(T) if T.shape == (4, 4) else T, whole_body)
 
     def run_hand_controller(self, controller: HandController | None) -> None:
         self._w.run_hand_controller(controller)

@@ -183,10 +183,13 @@ class Recorder:
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
         self._open(sinks, default_blueprint(self._eye()))
         self.tick = 0
+        self._now: tuple[int, float] | None = None  # (tick, sim time) of the tick being recorded
+        self._stamped = False
         self._last_frame_stamp = -1.0
         self._next_live = 0.0
         self._last_blackboard: dict[str, object] = {}
         self._last_logged: dict[str, object] = {}
+        self._skip_keys: dict[str, bool] = {}  # blackboard keys the recorder leaves out, by key
         # Per-tick series (body transforms, scalars) go out in columns every FLUSH_TICKS
         # ticks: one send per entity instead of one log call per entity and tick.
         self._series: dict[str, tuple[str, list, list, list]] = {}
@@ -278,11 +281,12 @@ class Recorder:
         self.cost_s += time.perf_counter() - t0
 
     def _record(self, tree: py_trees.trees.BehaviourTree) -> None:
-        rec, world = self.rec, self.world
+        world = self.world
         if self._nodes is None:
             self._nodes = list(tree.root.iterate())  # the tree's shape does not change
-        rec.set_time("tick", sequence=self.tick)
-        rec.set_time("sim_time", duration=world.time)
+        # The timelines are set when this tick first logs something: most ticks log
+        # only into the column buffers, which carry their own times.
+        self._now, self._stamped = (self.tick, world.time), False
         self._log_tree(tree)
         self._log_blackboard()
         self._body_rows.append(self._body_poses(world))
@@ -296,6 +300,14 @@ class Recorder:
         self.tick += 1
         if self.tick % (FLUSH_TICKS_LIVE if self.sinks.live else FLUSH_TICKS) == 0:
             self._flush()
+
+    def _log(self, entity: str, archetype) -> None:
+        """``rec.log`` at this tick's times."""
+        if not self._stamped and self._now is not None:
+            self.rec.set_time("tick", sequence=self._now[0])
+            self.rec.set_time("sim_time", duration=self._now[1])
+            self._stamped = True
+        self.rec.log(entity, archetype)
 
     def _append(self, kind: str, entity: str, value) -> None:
         series = self._series.setdefault(entity, (kind, [], [], []))
@@ -338,6 +350,7 @@ class Recorder:
             self._node_labels = [n.name for n in nodes]
             self._node_entities = [f"tree/state/{_entity(getattr(n, 'bt_path', n.name))}" for n in nodes]
             self._node_status = [None] * len(nodes)
+            self._node_raw = None
             self._depth = {id(n): _depth(n) for n in nodes}
             self._preorder = _preorder(tree.root)
             edges = [(str(n.parent.id), str(n.id)) for n in nodes if n.parent is not None]
@@ -352,23 +365,28 @@ class Recorder:
         # A node's lane shows what it last returned (BehaviorTree.CPP resets a completed
         # child to idle within the same tick, often before anyone could see it), idle
         # once halted, or its status if it never ran.
-        status = [getattr(n, "bt_last", (n.status,))[0].name for n in nodes]
-        status = [s if s in STATUS_COLOURS else "INVALID" for s in status]
+        raw = [getattr(n, "bt_last", (n.status,))[0] for n in nodes]
+        if raw != self._node_raw:  # enum members compare fast; their names are built on a change only
+            self._node_raw = raw
+            status = [s.name for s in raw]
+            status = [s if s in STATUS_COLOURS else "INVALID" for s in status]
+        else:
+            status = self._node_status
         if status != self._node_status:
-            rec.log(
+            self._log(
                 "tree/graph",
                 rr.GraphNodes(self._node_ids, labels=self._node_labels, colors=[STATUS_COLOURS[s] for s in status],
                               positions=self._positions, show_labels=True),
             )
             for k, s in enumerate(status):
                 if s != self._node_status[k]:
-                    rec.log(self._node_entities[k], rr.StateChange(state=s))
+                    self._log(self._node_entities[k], rr.StateChange(state=s))
             self._node_status = status
             by_node = {id(n): s for n, s in zip(nodes, status)}
-            rec.log("tree/text", rr.TextDocument(self._tree_text(by_node), media_type="text/markdown"))
+            self._log("tree/text", rr.TextDocument(self._tree_text(by_node), media_type="text/markdown"))
         for path, text in self.events.latest if self.events is not None else ():
             name = path.rsplit("/", 1)[-1].split("::")[0]
-            rec.log(f"events/{_entity(name)}", rr.TextLog(text, level="INFO"))
+            self._log(f"events/{_entity(name)}", rr.TextLog(text, level="INFO"))
 
     def _tree_text(self, status: dict[int, str]) -> str:
         lines = [f"t = {self.world.time:.2f} s, tick {self.tick}", ""]
@@ -385,14 +403,18 @@ class Recorder:
     def _log_blackboard(self) -> None:
         # Entries are immutable values: a new object (or a new plain value) is a change.
         storage = py_trees.blackboard.Blackboard.storage
+        skip = self._skip_keys
         for key, value in storage.items():
-            if key.startswith("/__literals__/") or _UUID.search(key):
+            skipped = skip.get(key)
+            if skipped is None:
+                skipped = skip[key] = key.startswith("/__literals__/") or bool(_UUID.search(key))
+            if skipped:
                 continue  # the tree's literal port values, and py_trees' private port keys
             last = self._last_blackboard.get(key, _MISSING)
             if last is value or (isinstance(value, (str, int, float, bool)) and last == value):
                 continue
             self._last_blackboard[key] = value
-            self.rec.log(f"tree/blackboard/{_entity(key)}", rr.TextLog(_summary(value)))
+            self._log(f"tree/blackboard/{_entity(key)}", rr.TextLog(_summary(value)))
 
     def _log_live(self, world) -> None:
         """The wrist camera as a stream a person can watch (not what perception saw): a frame
@@ -408,7 +430,7 @@ class Recorder:
         rgb = world.preview(*LIVE_SIZE)
         ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 75])
         if ok:
-            self.rec.log("world/camera_live/image", rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
+            self._log("world/camera_live/image", rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
             self.live_frames += 1
         self._live_cost = 0.8 * self._live_cost + 0.2 * (time.perf_counter() - t0)
 
@@ -418,18 +440,17 @@ class Recorder:
         if frame is None or frame.stamp == self._last_frame_stamp:
             return
         self._last_frame_stamp = frame.stamp
-        rec = self.rec
         T = frame.T_world_camera
         for path in ("world/camera", "world/camera_depth"):
-            rec.log(path, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
+            self._log(path, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]))
         ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 80])
         if ok:
-            rec.log("world/camera/image", rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
+            self._log("world/camera/image", rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
         depth_mm = (frame.depth[::2, ::2] * 1000).astype(np.uint16)
-        rec.log("world/camera_depth/depth", rr.DepthImage(depth_mm, meter=1000.0, colormap="turbo"))
+        self._log("world/camera_depth/depth", rr.DepthImage(depth_mm, meter=1000.0, colormap="turbo"))
         detections = [d for n in self._nodes for d in getattr(n, "last_detections", ())]
         if detections:
-            rec.log(
+            self._log(
                 "world/camera/image/detections",
                 rr.Boxes2D(
                     mins=[[d.x0, d.y0] for d in detections],
@@ -443,18 +464,18 @@ class Recorder:
         truth = self.world.truth.door()
         self._append("scalar", "plots/angle/door_deg", np.rad2deg(truth.angle))
         if self.tick == 0:  # the closed door's pose and hinge axis do not move
-            rec.log("world/truth/door", rr.Arrows3D(origins=[truth.center], vectors=[0.3 * truth.normal], colors=[TRUTH]))
-            rec.log("world/truth/hinge", rr.Arrows3D(origins=[truth.hinge_point - [0, 0, 1.0]], vectors=[[0, 0, 2.0]], colors=[TRUTH]))
+            self._log("world/truth/door", rr.Arrows3D(origins=[truth.center], vectors=[0.3 * truth.normal], colors=[TRUTH]))
+            self._log("world/truth/hinge", rr.Arrows3D(origins=[truth.hinge_point - [0, 0, 1.0]], vectors=[[0, 0, 2.0]], colors=[TRUTH]))
             rec.log("world/truth/handle", rr.Points3D.from_fields(radii=[0.015], colors=[TRUTH]), static=True)
         self._append("point", "world/truth/handle", truth.handle_point)
         door, handle, hinge_point = _blackboard_values(("door", "handle", "hinge"))
         if door is not None and hasattr(door, "center") and self._changed("door", door):
-            rec.log(
+            self._log(
                 "world/estimate/door",
                 rr.Arrows3D(origins=[door.center], vectors=[0.3 * np.asarray(door.normal)], colors=[ESTIMATE]),
             )
         if handle is not None and hasattr(handle, "grasp_point") and self._changed("handle", handle):
-            rec.log("world/estimate/handle", rr.Points3D([handle.grasp_point], radii=[0.015], colors=[ESTIMATE]))
+            self._log("world/estimate/handle", rr.Points3D([handle.grasp_point], radii=[0.015], colors=[ESTIMATE]))
         for node in self._nodes:
             out = getattr(node, "control_output", None)
             if out is None or not self._changed(f"control/{getattr(node, 'bt_path', node.name)}", out):
@@ -486,7 +507,7 @@ class Recorder:
         return not same
 
     def event(self, text: str, level: str = "INFO") -> None:
-        self.rec.log("events/mission", rr.TextLog(text, level=level))
+        self._log("events/mission", rr.TextLog(text, level=level))
 
     def close(self, outcome: dict | None = None) -> None:
         """Write what is buffered, with one closing row after the last tick (the lanes'

@@ -418,6 +418,17 @@ class World:
         recording, not a sensor (behaviours take frames with ``robot.rgbd()``)."""
         renderer = self.renderer()  # the camera's own: a second GL context costs more in switches than it saves
         renderer.update_scene(self.data, camera=self._cam)
+        if width * CAMERA_HEIGHT == height * CAMERA_WIDTH and width <= CAMERA_WIDTH and hasattr(renderer, "_mjr_context"):
+            # The camera's aspect ratio: draw into a corner of the framebuffer at that size
+            # (a quarter of the pixels for 320x240) instead of drawing it all and shrinking.
+            r = renderer
+            if r._gl_context:
+                r._gl_context.make_current()
+            rect = mujoco.MjrRect(0, 0, width, height)
+            rgb = np.empty((height, width, 3), dtype=np.uint8)
+            mujoco.mjr_render(rect, r.scene, r._mjr_context)
+            mujoco.mjr_readPixels(rgb, None, rect, r._mjr_context)
+            return np.ascontiguousarray(rgb[::-1]) if r._gl_context else rgb
         return cv2.resize(renderer.render(), (width, height), interpolation=cv2.INTER_AREA)
 
     def render_camera(self) -> tuple[np.ndarray, np.ndarray]:
@@ -466,9 +477,11 @@ class World:
 
     def T_world_camera(self) -> np.ndarray:
         """Optical frame (x right, y down, z forward) of the wrist camera."""
-        T = np.eye(4)
-        T[:3, :3] = self.data.cam_xmat[self._cam].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])
+        T = np.zeros((4, 4))
+        T[:3, :3] = self.data.cam_xmat[self._cam].reshape(3, 3)
+        T[:3, 1:3] *= -1.0  # MuJoCo's camera looks along its -z with y up: flip y and z
         T[:3, 3] = self.data.cam_xpos[self._cam]
+        T[3, 3] = 1.0
         return T
 
     def close(self) -> None:

@@ -156,14 +156,15 @@ def tick_until_done(
     Returns the root's last status: RUNNING means the time limit was reached.
     ``timing`` (a :class:`dora_bt.world.timing.Breakdown`) gets the loop's wall time, the
     tree's ticks as "tree" and each handler's calls as its ``timing_part`` ("other" if none)."""
+    tick = lambda: _tick(tree)  # noqa: E731
     if timing is not None:
-        tree.tick = timing.wrap("tree", tree.tick)
+        tick = timing.wrap("tree", tick)
         post_tick = [timing.wrap(getattr(h, "timing_part", "other"), h) for h in post_tick]
         timing.start()
     t_end = robot.time + time_limit
     status = py_trees.common.Status.RUNNING
     while True:
-        tree.tick()
+        tick()
         status = tree.root.status
         for handler in post_tick:
             handler(tree)
@@ -176,5 +177,20 @@ def tick_until_done(
     robot.stop()
     if timing is not None:
         timing.stop()
-        del tree.tick  # the class's own again
     return status
+
+
+def _tick(tree: py_trees.trees.BehaviourTree) -> None:
+    """``tree.tick()``. Without visitors, py_trees' tick still walks the whole tree once
+    more after ticking it (to show each node to the visitors that want them all): the
+    same tick without that walk, handlers and count as py_trees runs them."""
+    if tree.visitors or "tick" in vars(tree) or type(tree).tick is not py_trees.trees.BehaviourTree.tick:
+        tree.tick()
+        return
+    for handler in tree.pre_tick_handlers:
+        handler(tree)
+    for _ in tree.root.tick():
+        pass
+    for handler in tree.post_tick_handlers:
+        handler(tree)
+    tree.count += 1

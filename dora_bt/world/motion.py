@@ -294,8 +294,9 @@ class BaseController:
         self.omega = 0.0
 
     def command(self, v: float, omega: float) -> None:
-        self.v_cmd = float(np.clip(v, -MAX_BASE_SPEED, MAX_BASE_SPEED))
-        self.omega_cmd = float(np.clip(omega, -MAX_BASE_YAW_RATE, MAX_BASE_YAW_RATE))
+        # Plain floats, as in update(): np.clip on a scalar costs more than the rest of a control step.
+        self.v_cmd = min(MAX_BASE_SPEED, max(-MAX_BASE_SPEED, float(v)))
+        self.omega_cmd = min(MAX_BASE_YAW_RATE, max(-MAX_BASE_YAW_RATE, float(omega)))
 
     def update(self, yaw: float, dt: float) -> tuple[float, float, float]:
         """World-frame set-points (vx, vy, omega) after ``dt`` s of ramping."""

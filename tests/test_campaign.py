@@ -280,7 +280,7 @@ def test_workers_that_hang_or_die_are_recorded_and_replaced(tmp_path):
         if mode == "ok":
             assert r["status"] == "SUCCESS", r
         elif mode == "hang":
-            assert r["status"] == "hung" and "no result within 5 s" in r["reason"]
+            assert r["status"] == "hung" and "no result within 8 s" in r["reason"]
             assert "misbehave.py" in trace and "in update" in trace  # faulthandler's stacks before the kill
         elif mode == "segfault":
             assert r["status"] == "crashed" and "SIGSEGV" in r["reason"]

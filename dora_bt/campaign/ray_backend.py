@@ -3,7 +3,8 @@ actor per worker, so that each imports dora-bt once.
 
 ``--ray auto`` starts a local Ray instance with ``workers`` CPUs; ``--ray ADDRESS`` joins a
 running cluster (``ray start --head`` on one machine, ``ray start --address ...`` on the others;
-every node needs dora-bt installed and the tree at the same path). A hung episode's actor is
+every node needs dora-bt installed and the tree at the same path; recordings are written on the
+node that runs the episode, at the path the campaign's --out gives). A hung episode's actor is
 killed and replaced (``hung``); an actor that dies is replaced (``crashed``, with Ray's account of
 the death). The episode itself runs exactly as in the local pool
 (:func:`dora_bt.campaign.episode.execute_job`), so the same seeds give the same results.

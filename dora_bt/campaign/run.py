@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
 import time
 from collections import deque
@@ -172,6 +173,10 @@ class Campaign:
         return summary
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 class _Silent:
     def isatty(self) -> bool:
         return False
@@ -182,6 +187,7 @@ def run_cli(args) -> int:
     if args.ray is not None and not args.ray.strip():
         raise DoraError("--ray takes auto or a cluster ADDRESS (host:port)")
     t0 = time.monotonic()
+    signal.signal(signal.SIGTERM, _interrupt)  # a scheduler's stop: like Ctrl-C, the report is written
     summary = Campaign(args.spec, out=args.out, workers=args.workers, ray=args.ray, resume=args.resume,
                        episodes=args.episodes, seed=args.seed, progress=not args.json).run()
     if args.json:

@@ -380,3 +380,23 @@ def test_bench_campaign_prints_the_parallel_efficiency(tmp_path):
     assert out["t1_s"] > 0 and out["tn_s"] > 0
     assert out["efficiency"] == pytest.approx(out["t1_s"] / (2 * out["tn_s"]), rel=0.01)
     assert out["succeeded_1"] == out["succeeded_n"]
+
+
+def test_a_start_inside_an_obstacle_is_drawn_again_from_the_same_stream(tmp_path):
+    spec = load_spec(FIXTURES / "table.toml")
+    in_table = lambda start: (start["distance"], start["lateral"]) == (5.2, 2.4)  # noqa: E731 (the workshop's table)
+    expected = {}
+    for i in range(spec.episodes):
+        k = 0
+        while in_table(draw_episode(spec, i, k).params["start"]):
+            k += 1
+        expected[i] = k
+    assert sum(expected.values()) > 0
+    proc = campaign(FIXTURES / "table.toml", "--workers", 1, "--out", tmp_path, "--json")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert json.loads(proc.stdout)["start_redraws"] == sum(expected.values())
+    for i, r in rows(tmp_path / "results.sqlite").items():
+        final = draw_episode(spec, i, expected[i])
+        assert r["start_redraws"] == expected[i] and r["status"] != "crashed", r
+        assert json.loads(r["argv"]) == list(final.argv) and json.loads(r["params"]) == final.params
+        assert not in_table(final.params["start"])

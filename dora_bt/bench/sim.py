@@ -9,11 +9,18 @@ recording, the mission with one (to a temporary file), the reference again. Each
 mission's real-time factor (simulated s / wall s of the tick loop) is divided by the mean
 of its round's two reference factors: ``ratio_without_recording`` and
 ``ratio_with_recording`` are the medians of those ratios over the rounds, so a machine
-that others load at the same time slows both sides of a ratio alike.
+that others load at the same time slows both sides of a ratio alike. Cross-checks: the
+best factors of the rounds against the best reference, the same ratios in the loop
+thread's own CPU time (blind to other processes, not to Rerun's threads taking a core),
+and the mission against the reference with its IK solved by :func:`mink.solve_ik` (the
+same velocities at the cost they had before :class:`~dora_bt.world.motion.ArmIK` posed
+the QP itself: IK is half of that reference, so a cheaper IK speeds the reference up
+more than the mission, where it is a sixth).
 
 The breakdown splits the tick loop's wall time into exclusive parts (a part nested in
-another counts only for itself): physics (mj_step), ik (mink's solve), control (the rest
-of the 100 Hz control step: hand controllers such as the adaptive law, set-points),
+another counts only for itself): physics (mj_step), ik (ArmIK.solve), hand_controller
+(the control laws skills run in the 100 Hz control step: the adaptive opening law, its
+F/T conditioning), control (the rest of that step: set-points, sensor reads),
 rendering (the camera's 640x480 RGB and depth renders), perception (the rest of an RGB-D
 frame, its depth noise, and perception's detection, estimation, fusion and view checks),
 tree (ticking the tree: the behaviours and the tree language, perception excepted),
@@ -33,11 +40,12 @@ import tempfile
 import time
 from pathlib import Path
 
-PARTS = ("physics", "ik", "control", "rendering", "perception", "tree", "recording", "other")
+PARTS = ("physics", "ik", "hand_controller", "control", "rendering", "perception", "tree", "recording", "other")
 LABELS = {
     "physics": "physics (mj_step)",
-    "ik": "IK (mink solve)",
-    "control": "control step (hand controllers, set-points)",
+    "ik": "IK (ArmIK.solve)",
+    "hand_controller": "hand controllers (skills' 100 Hz laws)",
+    "control": "control step (set-points, sensor reads)",
     "rendering": "rendering (camera RGB + depth)",
     "perception": "perception (depth noise, detection, estimation)",
     "tree": "tree ticking (behaviours, tree language)",
@@ -112,12 +120,16 @@ def mission_ratios(rounds: int = 3) -> dict:
         physics_ik_realtime_factor(reference)
         for _ in range(rounds):
             before = physics_ik_realtime_factor(reference, cpu=True)
+            stock_before = physics_ik_realtime_factor(reference, stock_ik=True)
             plain = timed_mission()
             recorded = timed_mission(record=rrd)
+            stock_after = physics_ik_realtime_factor(reference, stock_ik=True)
             after = physics_ik_realtime_factor(reference, cpu=True)
             ref, ref_cpu = (before[0] + after[0]) / 2, (before[1] + after[1]) / 2
+            stock = (stock_before + stock_after) / 2
             rows.append(dict(
-                reference=ref, plain=plain, recorded=recorded,
+                reference=ref, plain=plain, recorded=recorded, stock=stock,
+                stock_plain=plain["realtime_factor"] / stock, stock_recorded=recorded["realtime_factor"] / stock,
                 ratio_plain=plain["realtime_factor"] / ref, ratio_recorded=recorded["realtime_factor"] / ref,
                 cpu_plain=plain["sim_time_s"] / plain["main_thread_cpu_s"] / ref_cpu,
                 cpu_recorded=recorded["sim_time_s"] / recorded["main_thread_cpu_s"] / ref_cpu,
@@ -148,6 +160,11 @@ def mission_ratios(rounds: int = 3) -> dict:
         "best_ratio_with_recording": max(r["recorded"]["realtime_factor"] for r in rows) / best_ref,
         "cpu_ratio_without_recording": statistics.median(r["cpu_plain"] for r in rows),
         "cpu_ratio_with_recording": statistics.median(r["cpu_recorded"] for r in rows),
+        # Against physics + IK with the IK as mink.solve_ik solves it (the same velocities,
+        # its cost before ArmIK posed the QP itself): the yardstick the issue measured with.
+        "physics_stock_ik_realtime_factor": statistics.median(r["stock"] for r in rows),
+        "ratio_without_recording_vs_stock_ik": statistics.median(r["stock_plain"] for r in rows),
+        "ratio_with_recording_vs_stock_ik": statistics.median(r["stock_recorded"] for r in rows),
         "sim_time_s": median_row("ratio_plain")["plain"]["sim_time_s"],
         "ticks": median_row("ratio_plain")["plain"]["ticks"],
         "without_recording": _summary(median_row("ratio_plain")["plain"]),
@@ -209,4 +226,8 @@ def run(args) -> int:
           f"{mission['best_ratio_with_recording']:.3f} with recording")
     print(f"{'  in the loop thread CPU time':48s} {mission['cpu_ratio_without_recording']:8.3f} without, "
           f"{mission['cpu_ratio_with_recording']:.3f} with recording")
+    print(f"{'physics + IK as mink.solve_ik (x real time)':48s} {mission['physics_stock_ik_realtime_factor']:8.2f}   "
+          f"(the same velocities, the IK's cost before ArmIK posed the QP)")
+    print(f"{'  the mission against it':48s} {mission['ratio_without_recording_vs_stock_ik']:8.3f} without, "
+          f"{mission['ratio_with_recording_vs_stock_ik']:.3f} with recording")
     return 0

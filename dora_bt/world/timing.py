@@ -84,29 +84,54 @@ class Breakdown:
 
 def instrument(world: World, timing: Breakdown):
     """Charge ``world``'s parts to ``timing`` (physics by ``World.step`` itself): IK solves
-    ("ik"), the rest of the control step ("control": hand controllers, set-points), the
-    camera's renders ("rendering") and the rest of an RGB-D frame ("perception": depth
-    noise). Returns a function that takes the wrappers off again."""
+    ("ik"), the hand controllers that skills run at the control rate ("hand_controller":
+    the adaptive opening law, its F/T conditioning), the rest of the control step
+    ("control": set-points, sensor reads), the camera's renders ("rendering") and the
+    rest of an RGB-D frame ("perception": depth noise). Returns a function that takes
+    the wrappers off again."""
     world.timing = timing
     world.ik.solve = timing.wrap("ik", world.ik.solve)
     world._control = timing.wrap("control", world._control)
     world.render_camera = timing.wrap("rendering", world.render_camera)
     world.robot.rgbd = timing.wrap("perception", world.robot.rgbd)
+    run_hand_controller = world.run_hand_controller
+
+    def run_timed_hand_controller(controller):
+        if controller is not None and "update" not in vars(controller):
+            controller.update = timing.wrap("hand_controller", controller.update)
+        return run_hand_controller(controller)
+
+    world.run_hand_controller = run_timed_hand_controller
 
     def undo():
         world.timing = None
-        for owner, name in ((world.ik, "solve"), (world, "_control"), (world, "render_camera"), (world.robot, "rgbd")):
+        for owner, name in ((world.ik, "solve"), (world, "_control"), (world, "render_camera"), (world.robot, "rgbd"),
+                            (world, "run_hand_controller")):
             vars(owner).pop(name, None)
 
     return undo
 
 
-def physics_ik_realtime_factor(world: World | None = None, sim_s: float = 5.0, cpu: bool = False):
+def physics_ik_realtime_factor(world: World | None = None, sim_s: float = 5.0, cpu: bool = False,
+                               stock_ik: bool = False):
     """Simulated s per wall s of physics (400 Hz) + arm IK (100 Hz) alone: the hand tracks
     a target moving on a 10 cm circle, commanded every 50 ms, nothing rendered. With
-    ``cpu``, ``(that, simulated s per CPU s of this thread)``."""
+    ``cpu``, ``(that, simulated s per CPU s of this thread)``; with ``stock_ik``, the IK
+    solved as :func:`mink.solve_ik` solves it (:meth:`ArmIK.solve_mink`: the same
+    velocities, the cost before dora-bt posed the QP itself)."""
     own = world is None
     world = World(build_scene("workshop")) if own else world
+    if stock_ik:
+        world.ik.solve = world.ik.solve_mink
+    try:
+        return _physics_ik(world, sim_s, cpu)
+    finally:
+        vars(world.ik).pop("solve", None)
+        if own:
+            world.close()
+
+
+def _physics_ik(world: World, sim_s: float, cpu: bool):
     world.reset()
     T0 = world.robot.hand_pose()
     t0, c0 = time.perf_counter(), time.thread_time()
@@ -116,8 +141,6 @@ def physics_ik_realtime_factor(world: World | None = None, sim_s: float = 5.0, c
         world.robot.command_hand(T)
         world.step(0.05)
     wall, thread = time.perf_counter() - t0, time.thread_time() - c0
-    if own:
-        world.close()
     return (sim_s / wall, sim_s / thread) if cpu else sim_s / wall
 
 

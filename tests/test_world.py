@@ -290,3 +290,31 @@ def test_ik_solves_the_qp_mink_solves():
             with_rows += bool(np.isfinite(h).any())
     assert with_rows >= 5
     w.close()
+
+
+def test_depth_noise_is_its_numpy_formula():
+    """_noisy_depth does its elementwise passes with cv2: bit for bit the numpy formula
+    (sigma = k z^2, edges dropped, range cut) with the same random draws."""
+    import cv2
+
+    from dora_bt.world.sim import _noisy_depth
+
+    def reference(depth, n, rng):
+        z = depth.astype(np.float32)
+        limit = np.maximum(0.03, n.edge_jump * z)
+        jump = np.zeros(z.shape, dtype=np.uint8)
+        jump[:, 1:] |= (np.abs(np.diff(z, axis=1)) > limit[:, 1:]).astype(np.uint8)
+        jump[1:, :] |= (np.abs(np.diff(z, axis=0)) > limit[1:, :]).astype(np.uint8)
+        jump = cv2.dilate(jump, np.ones((3, 3), np.uint8)).astype(bool)
+        noisy = z + rng.standard_normal(z.shape, dtype=np.float32) * (n.depth_k * z * z)
+        noisy[jump | (z < n.depth_range[0]) | (z > n.depth_range[1])] = 0.0
+        return noisy
+
+    w = World(build_scene("random", seed=4))
+    for turn in (0.0, 0.8):
+        w.data.qpos[w._base_qpos[2]] += turn
+        w.step(0.01)
+        _, depth = w.render_camera()
+        np.testing.assert_array_equal(_noisy_depth(depth, w.noise, np.random.default_rng(1)),
+                                      reference(depth, w.noise, np.random.default_rng(1)))
+    w.close()

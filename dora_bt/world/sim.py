@@ -662,13 +662,18 @@ def _pose(pos, xmat) -> np.ndarray:
 
 def _noisy_depth(depth: np.ndarray, n: SensorNoise, rng: np.random.Generator) -> np.ndarray:
     """RealSense-like depth: sigma = k z^2, dropouts at depth edges, range cut."""
-    z = depth.astype(np.float32)
-    limit = np.maximum(0.03, n.edge_jump * z)
+    z = np.ascontiguousarray(depth, dtype=np.float32)
+    limit = np.maximum(z * np.float32(n.edge_jump), np.float32(0.03))
+    # A jump to the left or upper neighbour (|dz| above the limit), dilated by a pixel. cv2
+    # does the elementwise passes: float32 |a - b| and its compares, the same bits as numpy's.
     jump = np.zeros(z.shape, dtype=np.uint8)
-    jump[:, 1:] |= (np.abs(np.diff(z, axis=1)) > limit[:, 1:]).astype(np.uint8)
-    jump[1:, :] |= (np.abs(np.diff(z, axis=0)) > limit[1:, :]).astype(np.uint8)
+    jump[:, 1:] = cv2.compare(cv2.absdiff(z[:, 1:], z[:, :-1]), limit[:, 1:], cv2.CMP_GT)
+    cv2.bitwise_or(jump[1:, :], cv2.compare(cv2.absdiff(z[1:, :], z[:-1, :]), limit[1:, :], cv2.CMP_GT), dst=jump[1:, :])
     jump = cv2.dilate(jump, np.ones((3, 3), np.uint8)).astype(bool)
-    noisy = z + rng.standard_normal(z.shape, dtype=np.float32) * (n.depth_k * z * z)
+    noisy = z * np.float32(n.depth_k)  # z + N(0, 1) (k z z), in place
+    noisy *= z
+    noisy *= rng.standard_normal(z.shape, dtype=np.float32)
+    noisy += z
     bad = jump | (z < n.depth_range[0]) | (z > n.depth_range[1])
     noisy[bad] = 0.0
     return noisy

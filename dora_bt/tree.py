@@ -154,12 +154,14 @@ def tick_until_done(
     """Tick ``tree`` every ``tick_dt`` s of robot time until it leaves RUNNING or
     ``time_limit`` s pass (the tree is then halted and the robot stopped).
     Returns the root's last status: RUNNING means the time limit was reached.
-    ``timing`` (a :class:`dora_bt.world.timing.Breakdown`) gets the loop's wall time, the
-    tree's ticks as "tree" and each handler's calls as its ``timing_part`` ("other" if none)."""
+    ``timing`` (a :class:`dora_bt.world.timing.Breakdown`) gets the loop's wall time and,
+    if it splits, the tree's ticks as "tree" and each handler's calls as its
+    ``timing_part`` ("other" if none)."""
     tick = lambda: _tick(tree)  # noqa: E731
     if timing is not None:
-        tick = timing.wrap("tree", tick)
-        post_tick = [timing.wrap(getattr(h, "timing_part", "other"), h) for h in post_tick]
+        if timing.split:
+            tick = timing.wrap("tree", tick)
+            post_tick = [timing.wrap(getattr(h, "timing_part", "other"), h) for h in post_tick]
         timing.start()
     t_end = robot.time + time_limit
     status = py_trees.common.Status.RUNNING

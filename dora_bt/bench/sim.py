@@ -17,7 +17,10 @@ same velocities at the cost they had before :class:`~dora_bt.world.motion.ArmIK`
 the QP itself: IK is half of that reference, so a cheaper IK speeds the reference up
 more than the mission, where it is a sixth).
 
-The breakdown splits the tick loop's wall time into exclusive parts (a part nested in
+The ratios come from missions timed as a whole (nothing wrapped); each round then runs the
+mission once more without and with a recording with every part timed (a few % slower:
+the wrappers), and the breakdown is the one of median wall time. It splits the tick
+loop's wall time into exclusive parts (a part nested in
 another counts only for itself): physics (mj_step), ik (ArmIK.solve), hand_controller
 (the control laws skills run in the 100 Hz control step: the adaptive opening law, its
 F/T conditioning), control (the rest of that step: set-points, sensor reads),
@@ -74,10 +77,11 @@ def _instrument_perception(timing):
     return undo
 
 
-def timed_mission(record: Path | None = None) -> dict:
+def timed_mission(record: Path | None = None, split: bool = True) -> dict:
     """The default mission (``dora-bt run``'s), its wall time split into parts: the
     outcome, plus ``breakdown`` (part -> s), ``wall_s``, ``realtime_factor``, ``cpu_s``,
-    ``background_cpu_s`` and, with a recording, ``recording_close_s``."""
+    ``background_cpu_s`` and, with a recording, ``recording_close_s``. Not ``split``:
+    the tick loop's wall and CPU time only, nothing wrapped (``breakdown`` is all "other")."""
     import py_trees
 
     from ..runner import Start, execute, make_world
@@ -87,8 +91,12 @@ def timed_mission(record: Path | None = None) -> dict:
     py_trees.blackboard.Blackboard.storage.clear()
     root = load_tree(DEFAULT_TREE)
     world = make_world("workshop", start=Start())
-    timing = Breakdown()
-    undo = [instrument(world, timing), _instrument_perception(timing)]
+    timing = Breakdown(split=split)
+    if split:
+        undo = [instrument(world, timing), _instrument_perception(timing)]
+    else:
+        world.timing = timing
+        undo = []
     try:
         outcome = execute(root, world, record=record)
         after_loop_s = time.perf_counter() - timing.stopped_at
@@ -121,10 +129,11 @@ def mission_ratios(rounds: int = 3) -> dict:
         for _ in range(rounds):
             before = physics_ik_realtime_factor(reference, cpu=True)
             stock_before = physics_ik_realtime_factor(reference, stock_ik=True)
-            plain = timed_mission()
-            recorded = timed_mission(record=rrd)
+            plain = timed_mission(split=False)
+            recorded = timed_mission(record=rrd, split=False)
             stock_after = physics_ik_realtime_factor(reference, stock_ik=True)
             after = physics_ik_realtime_factor(reference, cpu=True)
+            split_plain, split_recorded = timed_mission(), timed_mission(record=rrd)
             ref, ref_cpu = (before[0] + after[0]) / 2, (before[1] + after[1]) / 2
             stock = (stock_before + stock_after) / 2
             rows.append(dict(
@@ -134,15 +143,16 @@ def mission_ratios(rounds: int = 3) -> dict:
                 cpu_plain=plain["sim_time_s"] / plain["main_thread_cpu_s"] / ref_cpu,
                 cpu_recorded=recorded["sim_time_s"] / recorded["main_thread_cpu_s"] / ref_cpu,
                 best_reference=max(before[0], after[0]),
+                split_plain=split_plain, split_recorded=split_recorded,
             ))
     reference.close()
     for row in rows:
-        for mission in (row["plain"], row["recorded"]):
+        for mission in (row["plain"], row["recorded"], row["split_plain"], row["split_recorded"]):
             if mission["status"] != "SUCCESS":
                 raise RuntimeError(f"the timed mission did not succeed: {mission['reason']}")
 
-    def median_row(key):  # the round whose ratio is the median supplies its breakdown
-        return sorted(rows, key=lambda r: r[key])[len(rows) // 2]
+    def median_split(key):  # the split mission of median wall time
+        return sorted((r[key] for r in rows), key=lambda m: m["wall_s"])[len(rows) // 2]
 
     best_ref = max(r["best_reference"] for r in rows)
     return {
@@ -165,10 +175,10 @@ def mission_ratios(rounds: int = 3) -> dict:
         "physics_stock_ik_realtime_factor": statistics.median(r["stock"] for r in rows),
         "ratio_without_recording_vs_stock_ik": statistics.median(r["stock_plain"] for r in rows),
         "ratio_with_recording_vs_stock_ik": statistics.median(r["stock_recorded"] for r in rows),
-        "sim_time_s": median_row("ratio_plain")["plain"]["sim_time_s"],
-        "ticks": median_row("ratio_plain")["plain"]["ticks"],
-        "without_recording": _summary(median_row("ratio_plain")["plain"]),
-        "with_recording": _summary(median_row("ratio_recorded")["recorded"]),
+        "sim_time_s": rows[0]["plain"]["sim_time_s"],
+        "ticks": rows[0]["plain"]["ticks"],
+        "without_recording": _summary(median_split("split_plain")),
+        "with_recording": _summary(median_split("split_recorded")),
     }
 
 
@@ -203,14 +213,14 @@ def run(args) -> int:
         print(f"{k:36s} {v:10.3f}")
     plain, recorded = mission["without_recording"], mission["with_recording"]
     print()
-    print(f"default mission: {mission['sim_time_s']:.1f} s simulated, {mission['ticks']} ticks; "
-          f"the median of {mission['rounds']} rounds")
+    print(f"default mission: {mission['sim_time_s']:.1f} s simulated, {mission['ticks']} ticks; {mission['rounds']} rounds; "
+          f"parts timed in runs of their own (the median's)")
     print(f"{'part of the wall time':48s} {'no recording':>18s} {'recording':>18s}")
     for part in PARTS:
         a, b = plain["breakdown_s"][part], recorded["breakdown_s"][part]
         print(f"{LABELS[part]:48s} {a:8.3f} s {plain['breakdown_pct'][part]:5.1f} % "
               f"{b:8.3f} s {recorded['breakdown_pct'][part]:5.1f} %")
-    print(f"{'wall time (tick loop)':48s} {plain['wall_s']:8.3f} s {100.0:5.1f} % {recorded['wall_s']:8.3f} s {100.0:5.1f} %")
+    print(f"{'wall time (tick loop, parts timed)':48s} {plain['wall_s']:8.3f} s {100.0:5.1f} % {recorded['wall_s']:8.3f} s {100.0:5.1f} %")
     print(f"{'  other threads CPU (Rerun), alongside':48s} {plain['background_cpu_s']:8.3f} s {'':7s} "
           f"{recorded['background_cpu_s']:8.3f} s")
     print(f"{'  final flush after the loop':48s} {'':18s} {recorded.get('recording_close_s', 0.0):8.3f} s")

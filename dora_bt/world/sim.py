@@ -302,7 +302,7 @@ class World:
         base = self.base
         yaw_adr = int(self._base_qpos[2])
         a0 = int(self._base_act[0])  # the base's three actuators are contiguous (x, y, yaw)
-        timing = self.timing
+        timing = self.timing if self.timing is not None and self.timing.split else None
         physics_s = 0.0
         for _ in range(max(1, round(dt / h))):
             if self._since_control == 0:

@@ -28,7 +28,8 @@ class Breakdown:
     it (rendering inside perception is rendering), so the parts add up to the time spent
     inside any of them; ``wall_s`` is the tick loop's whole time, the rest is "other"."""
 
-    def __init__(self):
+    def __init__(self, split: bool = True):
+        self.split = split  # False: the loop's wall and CPU time only, no part wrapped
         self.seconds: dict[str, float] = {}
         self.wall_s = 0.0
         self.cpu_s = 0.0  # the process's CPU time over the loop, all threads

@@ -122,6 +122,28 @@ class JointState:
     velocity: np.ndarray
 
 
+@dataclass(frozen=True, eq=False)
+class LaserScan:
+    """A planar laser scan, as the MiR200's front safety scanner gives it: ``ranges`` (m;
+    ``inf`` where nothing lies within ``max_range``) at ``angles`` (rad in the scanner's
+    frame: 0 ahead, counter-clockwise), from the scanner at ``T_world_scanner`` (a few cm
+    above the floor, level)."""
+
+    angles: np.ndarray
+    ranges: np.ndarray
+    max_range: float
+    T_world_scanner: np.ndarray
+    stamp: float
+
+    def points_world(self) -> np.ndarray:
+        """(N, 2): the world x, y of every return within range."""
+        ok = np.isfinite(self.ranges)
+        r, a = self.ranges[ok], self.angles[ok]
+        local = np.stack([r * np.cos(a), r * np.sin(a), np.zeros_like(r)], axis=1)
+        T = self.T_world_scanner
+        return (local @ T[:3, :3].T + T[:3, 3])[:, :2]
+
+
 @dataclass(frozen=True)
 class BaseOdometry:
     """Base pose in the world (odometry frame = world here) and body-frame twist.
@@ -210,6 +232,8 @@ class Robot(Protocol):
     def joint_state(self) -> JointState: ...
 
     def odometry(self) -> BaseOdometry: ...
+
+    def scan(self) -> LaserScan: ...
 
     def hand_pose(self) -> np.ndarray: ...
 

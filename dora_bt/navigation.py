@@ -163,3 +163,66 @@ class PathFollower:
             if t2 < 1.0 or k == len(self.path) - 2:
                 return a + t2 * ab
         return self.path[-1]
+
+
+class ObstacleWatch:
+    """What the base's laser scanner sees that the map does not: unmapped obstacles on
+    the way.
+
+    Returns farther than ``mapped_margin`` m from every mapped cell are unmapped. They
+    block the path when one lies within ``corridor`` m of the part of the path still
+    ahead (up to ``lookahead`` m of it). Blocking returns join an overlay (cells marked
+    occupied, kept for the rest of the drive) that re-planning avoids.
+    """
+
+    def __init__(self, grid: OccupancyGrid, corridor: float, lookahead: float = 1.5, mapped_margin: float = 0.15):
+        self.grid, self.corridor, self.lookahead = grid, float(corridor), float(lookahead)
+        self._clear = clearance_map(grid)
+        self.mapped_margin = float(mapped_margin)
+        self.overlay = np.zeros_like(grid.occupied)
+
+    def unmapped(self, points: np.ndarray) -> np.ndarray:
+        """The points (N, 2) that no mapped obstacle explains."""
+        if len(points) == 0:
+            return points
+        g = self.grid
+        ij = np.floor((points[:, ::-1] - np.array(g.origin[::-1])) / g.resolution).astype(int)
+        inside = (ij[:, 0] >= 0) & (ij[:, 0] < g.occupied.shape[0]) & (ij[:, 1] >= 0) & (ij[:, 1] < g.occupied.shape[1])
+        far = np.ones(len(points), dtype=bool)
+        far[inside] = self._clear[ij[inside, 0], ij[inside, 1]] > self.mapped_margin
+        return points[far]
+
+    def blocking(self, points: np.ndarray, path: np.ndarray, position: np.ndarray) -> np.ndarray:
+        """The ``points`` within ``corridor`` of the next ``lookahead`` m of ``path`` from ``position``."""
+        if len(points) == 0 or len(path) == 0:
+            return points[:0]
+        # The path still ahead: from the point nearest the robot on.
+        ahead, left = [np.asarray(position, dtype=float)], self.lookahead
+        d = np.linalg.norm(path - position, axis=1)
+        for p in path[int(np.argmin(d)) + 1:]:
+            step = float(np.linalg.norm(p - ahead[-1]))
+            if step >= left:
+                ahead.append(ahead[-1] + (p - ahead[-1]) * (left / max(step, 1e-9)))
+                break
+            ahead.append(p)
+            left -= step
+        if len(ahead) == 1:
+            ahead.append(path[-1])
+        near = np.zeros(len(points), dtype=bool)
+        for a, b in zip(ahead[:-1], ahead[1:]):
+            ab = b - a
+            t = np.clip(((points - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+            near |= np.linalg.norm(points - (a + t[:, None] * ab), axis=1) < self.corridor
+        return points[near]
+
+    def add(self, points: np.ndarray) -> None:
+        """Mark the cells of ``points`` occupied for the rest of this drive."""
+        g = self.grid
+        for x, y in points:
+            i, j = g.cell_of((x, y))
+            if 0 <= i < self.overlay.shape[0] and 0 <= j < self.overlay.shape[1]:
+                self.overlay[i, j] = True
+
+    def grid_with_overlay(self) -> OccupancyGrid:
+        g = self.grid
+        return OccupancyGrid(occupied=g.occupied | self.overlay, resolution=g.resolution, origin=g.origin)

@@ -52,8 +52,10 @@
        unlatch, open with the adaptive law. AdaptiveOpen stops safely on the force limit. -->
   <BehaviorTree ID="GraspAndOpen">
     <Sequence name="GraspAndOpenSteps">
-      <DetectHandle name="DetectHandle" frames="3" door="{door}" handle="{handle}" hinge="{hinge}" target="{target}"/>
-      <NavigateToHandle name="ApproachHandle" target="{target}"/>
+      <DetectHandle name="DetectHandle" frames="3" door="{door}" handle="{handle}" hinge="{hinge}" target="{target}"
+                    measured="{door_close}"/>
+      <!-- On arrival, the door's face is measured again: wheels that slipped on the way show. -->
+      <NavigateToHandle name="ApproachHandle" target="{target}" door="{door_close}" corrected="{target}"/>
       <RetryUntilSuccessful name="RetryGrasp" num_attempts="2">
         <Grasp name="Grasp" target="{target}"/>
       </RetryUntilSuccessful>

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 from py_trees.ports import PortInformation
 
-from ..navigation import PathFollower, PlanningError, clearance_map, plan_path, wrap
+from ..navigation import ObstacleWatch, PathFollower, PlanningError, clearance_map, plan_path, wrap
 from ..perception import DoorEstimate
+from ..perception.relocalise import observe_plane_near
 from ..skills.door_opening import DoorTarget, standoff_base_pose
 from .base import RobotBehaviour, Status, parameter
 
@@ -24,17 +25,51 @@ def facing_pose(point_world: np.ndarray, normal_world: np.ndarray, robot_xy: np.
     return float(xy[0]), float(xy[1]), float(np.arctan2(-n[1], -n[0]))
 
 
-def plan_base_path(robot, goal_xy) -> np.ndarray:
+def plan_base_path(robot, goal_xy, grid=None) -> np.ndarray:
     """A* path for the base from where it stands: ``base_radius + 5 cm`` of clearance on
     the way, less at the start (a base parked close to a wall can still leave).
-    Raises PlanningError."""
+    ``grid``: the map to plan on (default the static map). Raises PlanningError."""
     return plan_path(
-        robot.static_map(),
+        grid if grid is not None else robot.static_map(),
         robot.odometry().xy,
         np.asarray(goal_xy[:2], dtype=float),
         robot.dims.base_radius + 0.05,
         start_radius=robot.dims.base_radius - 0.1,
     )
+
+
+class GuardedDrive:
+    """A drive along a planned path with the base's laser scanner watching the way
+    (:class:`dora_bt.navigation.ObstacleWatch`). Call :meth:`guard` before each command:
+    an unmapped obstacle in the way stops the base, joins the map for the rest of the
+    drive, and the path is planned again around it (``follower`` changes)."""
+
+    def __init__(self, robot, goal, follower: PathFollower, watch: ObstacleWatch | None = None):
+        self.robot, self.goal, self.follower = robot, goal, follower
+        self.watch = watch or ObstacleWatch(robot.static_map(), corridor=robot.dims.base_width / 2 + 0.1)
+
+    def guard(self) -> tuple[str | None, str]:
+        """``(None, "")`` while the way is clear; else ``("stopping" | "replanned" |
+        "blocked", what happened)``."""
+        if self.follower._arrived:
+            return None, ""
+        odom = self.robot.odometry()
+        seen = self.watch.unmapped(self.robot.scan().points_world())
+        blocking = self.watch.blocking(seen, self.follower.path, odom.xy)
+        if len(blocking) == 0:
+            return None, ""
+        self.robot.command_base(0.0, 0.0)
+        if abs(odom.v) > 0.02 or abs(odom.omega) > 0.05:
+            return "stopping", "obstacle ahead: stopping"  # stop first, then plan from where the base is
+        self.watch.add(seen)
+        distance = float(np.min(np.linalg.norm(blocking - odom.xy, axis=1)))
+        try:
+            path = plan_base_path(self.robot, self.goal, grid=self.watch.grid_with_overlay())
+        except PlanningError as exc:
+            return "blocked", (f"path blocked: an obstacle {distance:.1f} m ahead that is not on the map, "
+                               f"and no way around it ({exc})")
+        self.follower = PathFollower(path, goal_yaw=self.goal[2])
+        return "replanned", f"obstacle {distance:.1f} m ahead, not on the map: planned around it ({len(path)} waypoints)"
 
 
 class TurnInPlace(RobotBehaviour):
@@ -94,7 +129,12 @@ class TurnInPlace(RobotBehaviour):
 class Navigate(RobotBehaviour):
     """Plan on the static map and drive to a pose facing ``target`` (a door estimate
     with ``center`` and ``normal``), ``distance`` m from it and ``lateral`` m to the
-    side. FAILURE when no path exists or the goal is blocked."""
+    side. FAILURE when no path exists or the goal is blocked.
+
+    On the way the base's laser scanner watches the path ahead
+    (:class:`dora_bt.navigation.ObstacleWatch`): something that is not on the map in
+    the way stops the base, joins the map for the rest of the drive, and the path is
+    planned again around it. FAILURE, naming it, when there is no way around."""
 
     INPUT_PORTS = {
         "target": PortInformation(data_type=DoorEstimate, description="DoorEstimate (world)"),
@@ -135,8 +175,25 @@ class Navigate(RobotBehaviour):
             self.event(f"navigation failed: {exc}")
             return
         self._set_output("goal", goal)
+        self._goal = goal
         self._follower = PathFollower(path, goal_yaw=goal[2])
+        self._drive = GuardedDrive(self.robot, goal, self._follower)
         self.event(f"driving to ({goal[0]:.2f}, {goal[1]:.2f}) m, yaw {np.rad2deg(goal[2]):.0f} deg, {len(path)} waypoints")
+
+    def _obstacle_ahead(self) -> Status | None:
+        """Stop and plan around an unmapped obstacle in the way; a Status to return, or None."""
+        state, message = self._drive.guard()
+        if state is None:
+            return None
+        if state == "replanned":
+            self._follower = self._drive.follower
+            self.event(message)
+            return Status.RUNNING
+        self.feedback_message = message
+        if state == "blocked":
+            self.event(message)
+            return Status.FAILURE
+        return Status.RUNNING
 
     def update(self) -> Status:
         if self._follower is None:
@@ -145,6 +202,9 @@ class Navigate(RobotBehaviour):
         if self.robot.time - self._t0 > self.timeout:
             self.event("navigation timed out")
             return Status.FAILURE
+        blocked = self._obstacle_ahead()
+        if blocked is not None:
+            return blocked
         v, omega, done = self._follower.command(self.robot.odometry())
         self.robot.command_base(v, omega)
         if done:
@@ -162,19 +222,94 @@ class Navigate(RobotBehaviour):
 class NavigateToHandle(Navigate):
     """Drive to the manipulation stand-off for ``target`` (a DoorTarget), where the
     skills expect the base: :func:`dora_bt.skills.door_opening.standoff_base_pose`
-    (its defaults are tuned per opening direction, so the leaf's sweep clears the base)."""
+    (its defaults are tuned per opening direction, so the leaf's sweep clears the base).
+
+    With ``door`` (the DoorEstimate ``target`` was measured with), it checks its odometry
+    on arrival: one frame, the door's face measured where the estimate puts it
+    (:func:`dora_bt.perception.relocalise.observe_plane_near`). Wheels that slipped on the
+    way leave the face nearer or farther, turned: the target is moved by that much
+    (written to ``corrected``) and the base drives to the corrected stand-off. A face
+    more than ``max_drift`` m off is not taken for the door: FAILURE, naming the drift."""
 
     INPUT_PORTS = {
         "target": PortInformation(data_type=DoorTarget, description="DoorTarget"),
+        "door": PortInformation(data_type=DoorEstimate, required=False,
+                                description="the DoorEstimate of target: check the odometry against its face on arrival"),
         "timeout": parameter(float, 40.0, "give up after this long (s of robot time)"),
+        "max_drift": parameter(float, 0.3, "a face farther than this from where it was measured is not the door (m)"),
     }
-    OUTPUT_PORTS = {"goal": PortInformation(data_type=tuple, required=False, description="(x, y, yaw) base goal")}
+    OUTPUT_PORTS = {
+        "goal": PortInformation(data_type=tuple, required=False, description="(x, y, yaw) base goal"),
+        "corrected": PortInformation(data_type=DoorTarget, required=False,
+                                     description="target, moved by the odometry drift measured on arrival"),
+    }
+    APPLY_M, APPLY_RAD = 0.015, np.deg2rad(1.0)  # smaller differences are the fit's noise: left alone
 
     def read_settings(self) -> None:
         self.timeout = float(self.get_input("timeout"))
+        self.max_drift = float(self.get_input("max_drift"))
+
+    def initialise(self) -> None:
+        super().initialise()
+        self._target = self.input_or_none("target")
+        self._checks = 0
+        self._moved = np.eye(4)  # the corrections so far
 
     def goal_for(self, target, robot_xy):
         return standoff_base_pose(target)
+
+    def update(self) -> Status:
+        status = super().update()
+        if status != Status.SUCCESS:
+            return status
+        door = self.input_or_none("door")
+        if door is None or self._checks >= 2:
+            self._set_output("corrected", self._target)
+            return Status.SUCCESS
+        self._checks += 1
+        # The face's plane, beside the door too: at the stand-off the camera may see only
+        # the wall next to it (flush with a pull door's face; a push door's sits deeper).
+        R, t = self._moved[:3, :3], self._moved[:3, 3]
+        center, n_view = R @ np.asarray(door.center, dtype=float) + t, R @ np.asarray(door.normal_to_viewer, dtype=float)
+        seen = observe_plane_near(self.robot.rgbd(), center, n_view, half_width=3.0)
+        if seen is None:
+            self.event("door face not in view on arrival: odometry not checked")
+            self._set_output("corrected", self._target)
+            return Status.SUCCESS
+        if abs(seen.offset) > self.max_drift or abs(seen.yaw) > np.deg2rad(15.0):
+            self.feedback_message = (f"odometry drift: the door's face is {seen.offset * 100:.0f} cm and "
+                                     f"{np.rad2deg(seen.yaw):.0f} deg from where it was measured")
+            self.event(self.feedback_message)
+            return Status.FAILURE
+        if abs(seen.offset) < self.APPLY_M and abs(seen.yaw) < self.APPLY_RAD:
+            if self._checks > 1:
+                self.event(f"door face where expected ({seen.offset * 100:.1f} cm, {np.rad2deg(seen.yaw):.1f} deg)")
+            self._set_output("corrected", self._target)
+            return Status.SUCCESS
+        # The face is nearer/farther and turned: the odometry's error over the drive, a turn
+        # about the robot (what it sees, it sees from where it is) and a shift. The plane
+        # shows the turn and the shift along its normal; along the face it shows nothing.
+        pivot = np.array([*self.robot.odometry().xy, 0.0])
+        cz, sz = np.cos(seen.yaw), np.sin(seen.yaw)
+        T = np.eye(4)
+        T[:2, :2] = [[cz, -sz], [sz, cz]]
+        T[:3, 3] = pivot - T[:3, :3] @ pivot
+        n1 = seen.normal / np.linalg.norm(seen.normal)
+        T[:3, 3] += float((seen.point - (T[:3, :3] @ center + T[:3, 3])) @ n1) * n1
+        self._target = self._target.moved(T)
+        self._moved = T @ self._moved
+        self.event(f"odometry drift: the door's face is {seen.offset * 100:.1f} cm nearer and "
+                   f"{np.rad2deg(seen.yaw):.1f} deg turned from where it was measured; target moved, driving again")
+        goal = self._goal = standoff_base_pose(self._target)
+        try:
+            path = plan_base_path(self.robot, goal, grid=self._drive.watch.grid_with_overlay())
+        except PlanningError as exc:
+            self.feedback_message = f"corrected stand-off unreachable: {exc}"
+            return Status.FAILURE
+        self._follower = PathFollower(path, goal_yaw=goal[2])
+        self._drive = GuardedDrive(self.robot, goal, self._follower, self._drive.watch)
+        self._set_output("goal", goal)
+        return Status.RUNNING
 
 
 class BackUp(RobotBehaviour):

@@ -8,20 +8,34 @@ from __future__ import annotations
 import numpy as np
 from py_trees.ports import PortInformation
 
+import dataclasses
+
 from .. import perception
+from ..errors import DoraError
+from ..perception.holes import fill_speckle_holes
 from ..navigation import PathFollower, PlanningError
 from ..skills.door_opening import DoorTarget
 from .base import RobotBehaviour, Status, parameter
-from .navigation import plan_base_path
+from .navigation import GuardedDrive, plan_base_path
+
+
+class CameraBlind(DoraError):
+    """The camera has shown nothing for longer than a behaviour waits."""
 
 
 class _FrameCollector(RobotBehaviour):
     """Takes one RGB-D frame per tick and keeps the door estimates found in them.
 
-    The detector is perception's geometric RGB-D detector (no learned weights)."""
+    The detector is perception's geometric RGB-D detector (no learned weights). Depth
+    speckle (single dropped pixels) is filled first (:func:`dora_bt.perception.holes.fill_speckle_holes`).
+    A blind camera (a black frame with no depth at all) is waited for, not looked at:
+    the behaviour stays RUNNING, the base still, for up to ``BLIND_WAIT_S`` and fails after."""
+
+    BLIND_WAIT_S = 10.0
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
+        self._blind_since: float | None = None
         self.frames = 3
         self.detector = perception.GeometricDoorDetector()
         self._estimates: list = []
@@ -31,6 +45,17 @@ class _FrameCollector(RobotBehaviour):
         self.last_detection = None  # the detection the latest estimate came from
         self.last_detections: list = []  # 2-D detections of the latest frame, for the recorder
 
+    def update(self) -> Status:
+        try:
+            return self._update()
+        except CameraBlind as exc:
+            self.feedback_message = str(exc)
+            self.event(self.feedback_message)
+            return Status.FAILURE
+
+    def _update(self) -> Status:
+        raise NotImplementedError
+
     def _reset_collection(self) -> None:
         self.frames = int(self.get_input("frames"))
         self._estimates, self._taken = [], 0
@@ -39,6 +64,20 @@ class _FrameCollector(RobotBehaviour):
         """Take a frame (its estimate, or None, in ``self.latest``); True once ``frames`` frames are in."""
         self.robot.command_base(0.0, 0.0)  # hold still while looking
         frame = self.robot.rgbd()
+        if not frame.depth.any() and int(frame.rgb.max()) < 8:
+            # Blind (a blackout, a lens cover): this frame shows nothing, wait for the next.
+            if self._blind_since is None:
+                self._blind_since = self.robot.time
+                self.event("camera blind (black frame, no depth): waiting")
+            blind_for = self.robot.time - self._blind_since
+            if blind_for > self.BLIND_WAIT_S:
+                raise CameraBlind(f"camera blind: no image for {blind_for:.0f} s")
+            self.feedback_message = f"camera blind for {blind_for:.1f} s: waiting"
+            return False
+        if self._blind_since is not None:
+            self.event(f"camera back after {self.robot.time - self._blind_since:.1f} s")
+            self._blind_since = None
+        frame = dataclasses.replace(frame, depth=fill_speckle_holes(frame.depth))
         self.last_frame = frame
         doors = [d for d in self.detector.detect(frame) if d.label == "door"]
         self.last_detections = doors
@@ -71,9 +110,10 @@ class DetectDoor(_FrameCollector):
     def initialise(self) -> None:
         self._reset_collection()
 
-    def update(self) -> Status:
+    def _update(self) -> Status:
         if not self._collect():
-            self.feedback_message = f"frame {self._taken}/{self.frames}, {len(self._estimates)} with a door"
+            if self._blind_since is None:
+                self.feedback_message = f"frame {self._taken}/{self.frames}, {len(self._estimates)} with a door"
             return Status.RUNNING
         door = self._fused()
         if door is None:
@@ -99,6 +139,8 @@ class RemeasureIfAtEdge(_FrameCollector):
     }
     OUTPUT_PORTS = {"refined": PortInformation(data_type=perception.DoorEstimate, required=False, description="re-measured DoorEstimate")}
 
+    DRIVE_TIMEOUT_S = 60.0
+
     def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
         self._phase = "check"
@@ -108,7 +150,7 @@ class RemeasureIfAtEdge(_FrameCollector):
         self._reset_collection()
         self._phase, self._follower = "check", None
 
-    def update(self) -> Status:
+    def _update(self) -> Status:
         door = self.input_or_none("door")
         if door is None:
             self.feedback_message = "no door estimate to check"
@@ -131,8 +173,23 @@ class RemeasureIfAtEdge(_FrameCollector):
                 self.feedback_message = f"viewpoint unreachable: {exc}"
                 return Status.FAILURE
             self._follower = PathFollower(path, goal_yaw=goal[2])
+            self._drive, self._t_drive = GuardedDrive(self.robot, goal, self._follower), self.robot.time
             self._phase = "drive"
         if self._phase == "drive":
+            state, message = self._drive.guard()
+            self._follower = self._drive.follower
+            if state == "replanned":
+                self.event(message)
+            elif state is not None:
+                self.feedback_message = message
+                if state == "blocked":
+                    self.event(message)
+                    return Status.FAILURE
+                return Status.RUNNING
+            if self.robot.time - self._t_drive > self.DRIVE_TIMEOUT_S:
+                self.feedback_message = f"viewpoint not reached in {self.DRIVE_TIMEOUT_S:.0f} s"
+                self.event(self.feedback_message)
+                return Status.FAILURE
             v, omega, done = self._follower.command(self.robot.odometry())
             self.robot.command_base(v, omega)
             if not done:
@@ -168,16 +225,21 @@ class DetectHandle(_FrameCollector):
         "handle": PortInformation(data_type=perception.HandleEstimate, required=False, description="HandleEstimate (world)"),
         "hinge": PortInformation(data_type=np.ndarray, required=False, description="hinge axis point (world, m)"),
         "target": PortInformation(data_type=DoorTarget, required=False, description="DoorTarget for manipulation"),
+        "measured": PortInformation(data_type=perception.DoorEstimate, required=False,
+                                    description="the door as measured with the handle (the frame of target)"),
     }
 
     def initialise(self) -> None:
         self._reset_collection()
         self._handles = []
 
-    def update(self) -> Status:
+    def _update(self) -> Status:
+        taken = self._taken
         done = self._collect()
         # Where to look for the lever: this frame's own door estimate, else the one from afar.
-        handle = perception.estimate_handle(self.last_frame, self.latest or self.get_input("door"))
+        handle = None
+        if self._taken > taken:  # a new frame (not a blind one)
+            handle = perception.estimate_handle(self.last_frame, self.latest or self.get_input("door"))
         if handle is not None:
             self._handles.append(handle)
         if not done:
@@ -213,6 +275,7 @@ class DetectHandle(_FrameCollector):
         self._set_output("handle", handle)
         self._set_output("hinge", door.hinge_point)
         self._set_output("target", target)
+        self._set_output("measured", door)
         self.event(
             f"handle at ({handle.grasp_point[0]:.3f}, {handle.grasp_point[1]:.3f}, {handle.grasp_point[2]:.3f}) m, "
             f"hinge {door.hinge_side}, door opens {door.opens}"

@@ -231,13 +231,14 @@ class WrenchConditioner:
       is added to the bias and reported as an ``event``. Contact makes such jumps too,
       smaller: the pads' stick-slip on a lever bar while a door swings shows 8-12 N
       flat-to-flat jumps with the hand's motion smooth to 0.05 mm, so the hand's
-      kinematics cannot tell them apart, and the threshold sits above them (20 N).
+      kinematics cannot tell them apart, and the threshold sits above them (25 N; 20-22 N
+      jumps were seen near the end of an opening).
       A smaller sensor step stays in the reading, inside the force limit's margin.
     """
 
     silent_after = 0.05  # s without a new reading: five missed samples at 100 Hz
 
-    def __init__(self, tare_samples: int = 10, step_threshold: float = 20.0, flat_tolerance: float = 3.0):
+    def __init__(self, tare_samples: int = 10, step_threshold: float = 25.0, flat_tolerance: float = 3.0):
         if tare_samples < 1:
             raise InvalidSpec("WrenchConditioner", "tare_samples", tare_samples, ">= 1")
         self.tare_samples = int(tare_samples)

@@ -152,6 +152,19 @@ class DoorTarget:
         d = d - (d @ self.n_open_world) * self.n_open_world
         return _unit(d, "p_hinge_world (on the handle's vertical)")
 
+    def moved(self, T: np.ndarray) -> "DoorTarget":
+        """The target with every point and direction moved by the rigid transform ``T`` (4x4)."""
+        R, t = T[:3, :3], T[:3, 3]
+        return DoorTarget(
+            p_handle_world=R @ self.p_handle_world + t,
+            lever_dir_world=R @ self.lever_dir_world,
+            n_open_world=R @ self.n_open_world,
+            p_hinge_world=R @ self.p_hinge_world + t,
+            opens=self.opens,
+            handle_length=self.handle_length,
+            p_spindle_world=None if self.p_spindle_world is None else R @ self.p_spindle_world + t,
+        )
+
     def grasp_pose(self, yaw: float = 0.0) -> np.ndarray:
         """T_world_hand with the hand frame's origin on the grasp point (module docstring).
 
@@ -532,9 +545,34 @@ class _UnlatchLaw:
         self.gave = False
         self.at_stop = False
         self._press: list[tuple[float, float]] = []  # (theta, |F|) of the press, from the start
+        self._comply = np.zeros(3)  # m, the set-point's way along the bar (_follow_the_bar)
         self._p_test0: np.ndarray | None = None
         self._scale = 1.0
         self._over = 0
+
+    COMPLY = 0.0005  # m/(N s): the set-point gives way along the bar to the bar's pull
+
+    def _pose(self, theta: float, give: float = 0.0) -> np.ndarray:
+        T = self.skill.pose_at(theta, give)
+        T[:3, 3] += self._comply
+        return T
+
+    def _follow_the_bar(self, force: np.ndarray, dt: float) -> None:
+        """Comply along the bar: the lever turns about its own spindle, and where the
+        target puts it (half the measured bar length from the grasp) may be a few cm off
+        (a bar seen short, a grasp off its middle). Along the bar, the only force on a
+        hand that follows the true arc is the pads' grip; a hand on the wrong arc is
+        pulled along the bar by it, and follows."""
+        sk = self.skill
+        radial = sk.pose_at(self.theta)[:3, 3] - sk.target.spindle_world
+        norm = float(np.linalg.norm(radial))
+        if norm < 1e-6:
+            return
+        radial /= norm
+        self._comply = self._comply + self.COMPLY * dt * float(force @ radial) * radial
+        n = float(np.linalg.norm(self._comply))
+        if n > 0.04:  # a bar 4 cm from where it was seen is not this bar's geometry to fix
+            self._comply *= 0.04 / n
 
     def hold(self) -> None:
         self.phase = "hold"
@@ -559,6 +597,8 @@ class _UnlatchLaw:
         self.peak_force = max(self.peak_force, f)
         if self.phase == "hold" or self.gave:
             return self.T_goal, False
+        if self.phase != "tare":
+            self._follow_the_bar(sample.force_world, dt)
         if sample.stale_s > self.force.silent_after:
             self._fail("ft_silent", f"F/T sensor silent: no new reading for {sample.stale_s:.2f} s")
             return self.T_goal, False
@@ -578,7 +618,7 @@ class _UnlatchLaw:
             scale = self._scale = min(force_governor(f, sk.press_force, margin=0.4), self._scale + dt)
             self.theta = min(self.target_theta, self.theta + sk.rate * scale * dt)
             self._press.append((self.theta, f))
-            self.T_goal = sk.pose_at(self.theta)
+            self.T_goal = self._pose(self.theta)
             if self.theta >= self.target_theta:
                 self._enter("retare", t)
             return self.T_goal, False
@@ -599,11 +639,11 @@ class _UnlatchLaw:
                 self._enter("return", t)
                 return self.T_goal, False
             self.give += sk.give_speed * force_governor(f, sk.give_force, margin=0.5) * dt
-            self.T_goal = sk.pose_at(self.theta, self.give)
+            self.T_goal = self._pose(self.theta, self.give)
             return self.T_goal, False
         if self.phase == "return":
             self.give = max(0.0, self.give - sk.give_speed * 2 * dt)
-            self.T_goal = sk.pose_at(self.theta, self.give)
+            self.T_goal = self._pose(self.theta, self.give)
             if self.give == 0.0 and t - self._t_phase > 0.2:
                 if self.at_stop or self.theta >= sk.max_angle - 1e-9:
                     where = "at its stop" if self.at_stop else f"to {math.degrees(sk.max_angle):.0f} deg"
@@ -636,7 +676,7 @@ class _UnlatchLaw:
         self.at_stop = True
         self.theta = max(0.0, self.theta - 0.05)  # ease off the stop before testing
         self.target_theta = self.theta
-        self.T_goal = sk.pose_at(self.theta)
+        self.T_goal = self._pose(self.theta)
         self.events.append(f"lever at its stop at about {math.degrees(self.theta + 0.05):.0f} deg")
         self._over = 0
         self._enter("retare", t)

@@ -68,7 +68,7 @@ class FtBiasStep(Fault):
     """The F/T sensor's force reading jumps by ``force`` N (along the sensor's z) at ``at`` s."""
 
     name: ClassVar[str] = "ft_bias_step"
-    expected: ClassVar[str] = ("SUCCESS (a step of 20 N or more, flat before and after, is tared away; a smaller one "
+    expected: ClassVar[str] = ("SUCCESS (a step of 25 N or more, flat before and after, is tared away; a smaller one "
                                "stays inside the force limit's margin) or FAILURE: force limit (a safe stop)")
     at: float = 20.0
     force: float = 30.0

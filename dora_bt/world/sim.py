@@ -31,6 +31,7 @@ from ..interface import (
     CameraIntrinsics,
     HandController,
     JointState,
+    LaserScan,
     OccupancyGrid,
     RGBDFrame,
     RobotDimensions,
@@ -169,6 +170,7 @@ class World:
         self._gripper_act = m.actuator("gripper").id
         self._hand_site = m.site(HAND_SITE).id
         self._ft_site = m.site(FT_SITE).id
+        self._base_body = m.body(BASE_BODY).id
         self._cam = m.camera(CAMERA).id
         self._ft_force_adr = m.sensor_adr[m.sensor("ft_force").id]
         self._ft_torque_adr = m.sensor_adr[m.sensor("ft_torque").id]
@@ -579,6 +581,31 @@ class SimRobot:
             R = R if D is None else D[:3, :3].T @ R
             return w.injector.wrench(Wrench(force=reading[:3], torque=reading[3:], R_world_sensor=R, stamp=w.time))
         return Wrench(force=reading[:3], torque=reading[3:], R_world_sensor=R, stamp=w.time)
+
+    # The front safety scanner: 270 deg at 1 deg, 10 m, 20 cm above the floor at the
+    # base's front edge (a SICK S300 on a MiR200); returns within 1 cm (sigma).
+    SCAN_ANGLES = np.deg2rad(np.arange(-135.0, 135.5, 1.0))
+    SCAN_RANGE, SCAN_HEIGHT, SCAN_SIGMA = 10.0, 0.2, 0.01
+
+    def scan(self) -> LaserScan:
+        w = self._w
+        x, y, yaw = w.data.qpos[w._base_qpos]
+        c, s = np.cos(yaw), np.sin(yaw)
+        origin = np.array([x + c * BASE_LENGTH / 2, y + s * BASE_LENGTH / 2, self.SCAN_HEIGHT])
+        a = yaw + self.SCAN_ANGLES
+        vec = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1).reshape(-1)
+        n = len(self.SCAN_ANGLES)
+        geom = np.zeros(n, dtype=np.int32)
+        dist = np.zeros(n)
+        mujoco.mj_multiRay(w.model, w.data, origin, vec, None, True, w._base_body, geom, dist, None, n,
+                           self.SCAN_RANGE)
+        ranges = np.where((geom >= 0) & (dist >= 0) & (dist <= self.SCAN_RANGE), dist, np.inf)
+        if w.noise.depth:  # range sensors: noisy with the depth camera
+            ranges = ranges + w.rng.normal(0.0, self.SCAN_SIGMA, n) * np.isfinite(ranges)
+        T = np.eye(4)
+        T[:2, :2] = [[c, -s], [s, c]]
+        T[:3, 3] = origin
+        return LaserScan(self.SCAN_ANGLES.copy(), ranges, self.SCAN_RANGE, self.to_robot(T), w.time)
 
     def joint_state(self) -> JointState:
         w = self._w

@@ -20,7 +20,7 @@ import pytest
 
 from dora_bt import cli
 from dora_bt.campaign import draw_episode, load_spec
-from dora_bt.campaign.report import normalise_reason, wilson
+from dora_bt.campaign.report import as_expected, normalise_reason, wilson
 from dora_bt.campaign.run import COMPARED
 from dora_bt.campaign.spec import parse_run_argv
 
@@ -147,6 +147,14 @@ def test_wilson_interval_and_reason_normalisation():
     assert normalise_reason("FirstAttempt/AdaptiveOpen: force_limit: |F|=118.3 N > limit 80.0 N") == \
         normalise_reason("FirstAttempt/AdaptiveOpen: force_limit: |F|=92 N > limit 80 N")
     assert normalise_reason("Switch2 failed after 3 tries") == "Switch2 failed after # tries"
+    locked = "FAILURE: latch did not release"
+    assert as_expected(locked, {"status": "FAILURE", "reason": "FirstAttempt/Unlatch: latch did not release: ..."})
+    assert not as_expected(locked, {"status": "FAILURE", "reason": "FirstAttempt/AdaptiveOpen: grasp lost"})
+    assert not as_expected(locked, {"status": "SUCCESS", "reason": "tree succeeded"})
+    either = "SUCCESS (the opening resumes) or FAILURE: force limit (a safe stop)"
+    assert as_expected(either, {"status": "SUCCESS", "reason": ""})
+    assert as_expected(either, {"status": "FAILURE", "reason": "AdaptiveOpen: force limit: |F|=81 N"})
+    assert not as_expected(either, {"status": "TIME_LIMIT", "reason": "time limit"})
 
 
 # -- a campaign ---------------------------------------------------------------------------------

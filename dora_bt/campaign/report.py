@@ -50,6 +50,21 @@ def fault_params(text: str) -> dict[str, float]:
     return {k: float(v) for k, _, v in (p.partition("=") for p in params.split(",") if p)}
 
 
+def as_expected(expected: str, row: dict) -> bool:
+    """Whether an episode ended as its fault's ``expected`` text says: "SUCCESS (...)", "FAILURE:
+    what the robot perceived", or alternatives joined by " or " (a FAILURE counts when its reason
+    contains the words after "FAILURE:", parentheses left out)."""
+    for option in expected.split(" or "):
+        option = re.sub(r"\(.*?\)", "", option).strip()
+        if option.startswith(SUCCESS) and row["status"] == SUCCESS:
+            return True
+        if option.startswith("FAILURE") and row["status"] == "FAILURE":
+            words = option.partition(":")[2].strip().lower()
+            if words and words in (row["reason"] or "").lower():
+                return True
+    return False
+
+
 def door_kind(row: dict) -> str:
     door = row["params"].get("door", {})
     if "opens" in door and "hinge" in door:
@@ -329,12 +344,16 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
         body.append(f'<tr data-kind="{_e(kind)}"><td>{_e(kind)}</td>{_rate_cells(k, n)}</tr>')
     body.append("</table>")
     body.append(figures("kind"))
-    body.append("<h2>By fault</h2><table id=\"by-fault\"><tr><th>fault</th><th>expected</th><th>episodes</th>"
-                "<th>SUCCESS</th><th>rate</th><th>95% Wilson</th><th>not SUCCESS, by status</th></tr>")
+    body.append("<h2>By fault</h2><p class=\"muted\"><i>as expected</i>: SUCCESS where the fault expects a recovery, "
+                "or FAILURE with a reason that names what the fault's expected outcome names.</p>"
+                "<table id=\"by-fault\"><tr><th>fault</th><th>expected</th><th>episodes</th>"
+                "<th>SUCCESS</th><th>rate</th><th>95% Wilson</th><th>as expected</th><th>not SUCCESS, by status</th></tr>")
     for name, (k, n) in sorted(faults.items()):
         expected = FAULTS[name].expected if name in FAULTS else "SUCCESS"
-        statuses = Counter(r["status"] for r in rows if name in (fault_names(r) or ["none"]) and r["status"] != SUCCESS)
+        mine = [r for r in rows if name in (fault_names(r) or ["none"])]
+        statuses = Counter(r["status"] for r in mine if r["status"] != SUCCESS)
         body.append(f'<tr data-fault="{_e(name)}"><td>{_e(name)}</td><td>{_e(expected)}</td>{_rate_cells(k, n)}'
+                    f'<td class="n expected">{sum(as_expected(expected, r) for r in mine)}</td>'
                     f"<td>{_e(', '.join(f'{st} {c}' for st, c in sorted(statuses.items())))}</td></tr>")
     body.append("</table>")
 

@@ -212,6 +212,25 @@ class RemeasureIfAtEdge(_FrameCollector):
             self.robot.command_base(0.0, 0.0)
 
 
+def leaf_turn_from_wall(grid, door) -> float | None:
+    """Degrees between the measured leaf and the wall the map shows around it (the wall's
+    direction from the occupied cells within 1.2 m of the door's centre); None where the
+    map shows no wall there."""
+    occ = np.argwhere(grid.occupied)
+    if len(occ) == 0:
+        return None
+    xy = grid.origin + (occ[:, ::-1] + 0.5) * grid.resolution
+    near = xy[np.linalg.norm(xy - np.asarray(door.center)[:2], axis=1) < 1.2]
+    if len(near) < 10:
+        return None
+    q = near - near.mean(axis=0)
+    _, vecs = np.linalg.eigh(q.T @ q)
+    wall = vecs[:, 1]  # the direction the cells spread along
+    n = np.asarray(door.normal, dtype=float)[:2]
+    n = n / np.linalg.norm(n)
+    return float(np.degrees(np.arcsin(min(1.0, abs(float(n @ wall))))))
+
+
 class DetectHandle(_FrameCollector):
     """From close up, measure the door again with its lever handle and hinge; SUCCESS
     with ``handle`` (HandleEstimate), ``hinge`` (point on the hinge axis, world) and
@@ -228,6 +247,8 @@ class DetectHandle(_FrameCollector):
         "measured": PortInformation(data_type=perception.DoorEstimate, required=False,
                                     description="the door as measured with the handle (the frame of target)"),
     }
+
+    AJAR_DEG = 4.0  # a leaf turned more than this from its wall is open, not closed
 
     def initialise(self) -> None:
         self._reset_collection()
@@ -250,6 +271,12 @@ class DetectHandle(_FrameCollector):
         fused_handle = perception.fuse_handle_estimates(self._handles) if self._handles else None
         if door is None or fused_handle is None or door.hinge_point is None or door.opens is None:
             self.feedback_message = "no handle/hinge found"
+            self.event(self.feedback_message)
+            return Status.FAILURE
+        ajar = leaf_turn_from_wall(self.robot.static_map(), door)
+        if ajar is not None and ajar > self.AJAR_DEG:
+            self.feedback_message = (f"door ajar: its leaf is turned {ajar:.0f} deg from the wall it closes into; "
+                                     f"opening a door left ajar is not supported yet")
             self.event(self.feedback_message)
             return Status.FAILURE
         handle = fused_handle.estimate

@@ -140,6 +140,9 @@ def rate_chart(title: str, groups: list[tuple[str, int, int]], xlabel: str = "")
     left, right, top, bottom = 60, 20, 44, 64
     area = 510  # px of bars: two charts side by side on the page
     bar_w = int(min(90, max(28, area / n_groups)))
+    widest = max([cv2.getTextSize(label[:16], FONT, 0.34, 1)[0][0] for label, _, _ in groups] or [0])
+    if widest > bar_w - 4:  # labels are staggered on two lines: each needs two bars' room
+        bar_w = max(bar_w, widest // 2 + 12)
     area = max(area, bar_w * n_groups)
     width = left + right + area
     x_start = left + (area - bar_w * n_groups) // 2
@@ -167,10 +170,12 @@ def rate_chart(title: str, groups: list[tuple[str, int, int]], xlabel: str = "")
             _text(img, f"n={n}", (cx, max(yhi - 5, top - 4)), 0.33, anchor="center")
         else:
             _text(img, "n=0", (cx, top + plot_h - 5), 0.33, color=(160, 160, 160), anchor="center")
-        _text(img, label[:12], (cx, top + plot_h + 16), 0.34, anchor="center")
+        text = label[:16]
+        crowded = cv2.getTextSize(text, FONT, 0.34, 1)[0][0] > bar_w - 4  # stagger labels wider than their bar
+        _text(img, text, (cx, top + plot_h + 16 + (14 if crowded and i % 2 else 0)), 0.34, anchor="center")
     cv2.line(img, (left, top + plot_h), (width - right, top + plot_h), INK, 1)
     if xlabel:
-        _text(img, xlabel, (left + (width - left - right) // 2, height - 14), 0.42, anchor="center")
+        _text(img, xlabel, (left + (width - left - right) // 2, height - 8), 0.42, anchor="center")
     return img
 
 

@@ -135,13 +135,15 @@ def mission_ratios(rounds: int = 3) -> dict:
             after = physics_ik_realtime_factor(reference, cpu=True)
             split_plain, split_recorded = timed_mission(), timed_mission(record=rrd)
             ref, ref_cpu = (before[0] + after[0]) / 2, (before[1] + after[1]) / 2
+            for mission in (plain, recorded):
+                mission["cpu_realtime_factor"] = mission["sim_time_s"] / mission["main_thread_cpu_s"]
             stock = (stock_before + stock_after) / 2
             rows.append(dict(
-                reference=ref, plain=plain, recorded=recorded, stock=stock,
+                reference=ref, reference_cpu=ref_cpu, plain=plain, recorded=recorded, stock=stock,
                 stock_plain=plain["realtime_factor"] / stock, stock_recorded=recorded["realtime_factor"] / stock,
                 ratio_plain=plain["realtime_factor"] / ref, ratio_recorded=recorded["realtime_factor"] / ref,
-                cpu_plain=plain["sim_time_s"] / plain["main_thread_cpu_s"] / ref_cpu,
-                cpu_recorded=recorded["sim_time_s"] / recorded["main_thread_cpu_s"] / ref_cpu,
+                cpu_plain=plain["cpu_realtime_factor"] / ref_cpu,
+                cpu_recorded=recorded["cpu_realtime_factor"] / ref_cpu,
                 best_reference=max(before[0], after[0]),
                 split_plain=split_plain, split_recorded=split_recorded,
             ))
@@ -170,6 +172,9 @@ def mission_ratios(rounds: int = 3) -> dict:
         "best_ratio_with_recording": max(r["recorded"]["realtime_factor"] for r in rows) / best_ref,
         "cpu_ratio_without_recording": statistics.median(r["cpu_plain"] for r in rows),
         "cpu_ratio_with_recording": statistics.median(r["cpu_recorded"] for r in rows),
+        "physics_ik_cpu_realtime_factor": statistics.median(r["reference_cpu"] for r in rows),
+        "cpu_realtime_factor_without_recording": statistics.median(r["plain"]["cpu_realtime_factor"] for r in rows),
+        "cpu_realtime_factor_with_recording": statistics.median(r["recorded"]["cpu_realtime_factor"] for r in rows),
         # Against physics + IK with the IK as mink.solve_ik solves it (the same velocities,
         # its cost before ArmIK posed the QP itself): the yardstick the issue measured with.
         "physics_stock_ik_realtime_factor": statistics.median(r["stock"] for r in rows),
@@ -235,7 +240,9 @@ def run(args) -> int:
     print(f"{'  cross-checks: best of the rounds':48s} {mission['best_ratio_without_recording']:8.3f} without, "
           f"{mission['best_ratio_with_recording']:.3f} with recording")
     print(f"{'  in the loop thread CPU time':48s} {mission['cpu_ratio_without_recording']:8.3f} without, "
-          f"{mission['cpu_ratio_with_recording']:.3f} with recording")
+          f"{mission['cpu_ratio_with_recording']:.3f} with recording (simulated s per CPU s: physics + IK "
+          f"{mission['physics_ik_cpu_realtime_factor']:.1f}, mission {mission['cpu_realtime_factor_without_recording']:.1f} / "
+          f"{mission['cpu_realtime_factor_with_recording']:.1f})")
     print(f"{'physics + IK as mink.solve_ik (x real time)':48s} {mission['physics_stock_ik_realtime_factor']:8.2f}   "
           f"(the same velocities, the IK's cost before ArmIK posed the QP)")
     print(f"{'  the mission against it':48s} {mission['ratio_without_recording_vs_stock_ik']:8.3f} without, "

@@ -103,7 +103,7 @@ class Unlatch(SkillChain):
         **_TARGET,
         "angle": parameter(float, 0.5, "first press: turn the lever down this far (rad), then test the door's give"),
         "max_angle": parameter(float, 1.3, "never press the lever further than this (rad)"),
-        "press_force": parameter(float, 60.0, "the lever's resistance taken for its stop, or too stiff (N)"),
+        "press_force": parameter(float, 70.0, "the lever's resistance taken for its stop, or too stiff (N)"),
         "give_force": parameter(float, 30.0, "a door that resists the give test with this much is latched (N)"),
     }
     OUTPUT_PORTS: dict = {}

@@ -249,6 +249,7 @@ class DetectHandle(_FrameCollector):
     }
 
     AJAR_DEG = 4.0  # a leaf turned more than this from its wall is open, not closed
+    GRASP_FROM_END = 0.03  # m, the grasp's distance from the bar's free end (at least its middle)
 
     def initialise(self) -> None:
         self._reset_collection()
@@ -291,13 +292,20 @@ class DetectHandle(_FrameCollector):
             self.event(self.feedback_message)
             return Status.FAILURE
         n_open = n_view if door.opens == "pull" else -n_view
+        # Grasp towards the bar's free end, as a hand does: the lever's spring needs less
+        # force there (0.7 rad of a 3 N m/rad lever: 57 N at the middle of a 9 cm bar, 47 N
+        # 2 cm from its end), with the pads (22 mm wide) still on the bar.
+        length = float(np.clip(handle.length, 0.05, 0.3))
+        spindle = handle.grasp_point - handle.lever_direction * length / 2
+        grasp = spindle + handle.lever_direction * max(length / 2, length - self.GRASP_FROM_END)
         target = DoorTarget(
-            p_handle_world=handle.grasp_point,
+            p_handle_world=grasp,
             lever_dir_world=handle.lever_direction,
             n_open_world=n_open,
             p_hinge_world=door.hinge_point,
             opens=door.opens,
-            handle_length=float(np.clip(handle.length, 0.05, 0.3)),
+            handle_length=length,
+            p_spindle_world=spindle,
         )
         self._set_output("handle", handle)
         self._set_output("hinge", door.hinge_point)

@@ -434,7 +434,7 @@ class Unlatch(Skill):
     name = "unlatch"
 
     def __init__(self, target: DoorTarget, angle: float = 0.5, rate: float = 0.6, yaw: float | None = None,
-                 step: float = 0.15, max_angle: float = 1.3, press_force: float = 60.0, give_force: float = 30.0,
+                 step: float = 0.15, max_angle: float = 1.3, press_force: float = 70.0, give_force: float = 30.0,
                  give_travel: float = 0.02, give_speed: float = 0.02, backoff: float = 0.12, timeout: float = 20.0):
         super().__init__()
         if not 0 < angle <= max_angle:
@@ -528,6 +528,7 @@ class _UnlatchLaw:
     """
 
     TARE_S = 0.1
+    NORM_CAP = 80.0  # N: whatever the direction, a press stops at this |F| (the mission's force limit)
 
     def __init__(self, skill: Unlatch, robot: Robot):
         self.skill, self.robot = skill, robot
@@ -611,19 +612,29 @@ class _UnlatchLaw:
                     self.tests += 1
             return self.T_goal, False
         if self.phase == "press":
-            # The press's force is measured from the tare at the grasp: the lever's spring.
-            self._over = self._over + 1 if f >= sk.press_force else 0
+            # The lever's resistance: the force against the press's motion along the arc,
+            # from the tare at the grasp (the spring, then the stop). Whatever the hand
+            # leaves along the door's normal is not the lever's.
+            step = sk.pose_at(self.theta + 1e-3)[:3, 3] - sk.pose_at(self.theta)[:3, 3]
+            resist = float(-(sample.force_world @ step) / max(float(np.linalg.norm(step)), 1e-12))
+            self._over = self._over + 1 if (resist >= sk.press_force or f >= self.NORM_CAP) else 0
             if self._over >= 2:
                 return self._felt_resistance(t)
-            scale = self._scale = min(force_governor(f, sk.press_force, margin=0.4), self._scale + dt)
+            scale = self._scale = min(force_governor(max(resist, f - 10.0), sk.press_force, margin=0.4),
+                                      self._scale + dt)
             self.theta = min(self.target_theta, self.theta + sk.rate * scale * dt)
-            self._press.append((self.theta, f))
+            self._press.append((self.theta, resist))
             self.T_goal = self._pose(self.theta)
             if self.theta >= self.target_theta:
                 self._enter("retare", t)
             return self.T_goal, False
         if self.phase == "test":
-            f = float(np.linalg.norm(test.force_world))  # the change since the lever was pressed
+            # The door's resistance: the force against the motion, from the tare at the grasp
+            # (the lever's spring acts in the lever's plane, across it). Not the change since
+            # the press: a press can leave the hand pulling the leaf onto its stop, and the
+            # test's first millimetre relieves that preload, which is no resistance.
+            f = max(float(-(sample.force_world @ sk.target.n_open_world)),
+                    float(np.linalg.norm(test.force_world)) - 2 * sk.give_force)
             travelled = float((T_world_hand[:3, 3] - self._p_test0) @ sk.target.n_open_world)
             self.give_measured = travelled
             if travelled >= sk.give_travel:
@@ -669,7 +680,7 @@ class _UnlatchLaw:
             else float("inf")
         predicted = slope * self.theta
         if predicted >= 0.6 * sk.press_force:
-            self._fail("stiff_lever", f"lever too stiff: {self.f_norm:.0f} N at {math.degrees(self.theta):.0f} deg "
+            self._fail("stiff_lever", f"lever too stiff: {forces[-1]:.0f} N at {math.degrees(self.theta):.0f} deg "
                                       f"of press, the force growing {slope * 0.0175:.1f} N/deg from the start, "
                                       f"and the latch has not released")
             return self.T_goal, False

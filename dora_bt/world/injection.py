@@ -40,6 +40,7 @@ class InjectorState:
     slip_over: bool = False
     push_since: float | None = None  # door_pushback: when the pulse began
     push_over: bool = False
+    push_torque: float = 0.0  # N m the person applies now (on top of anything else)
     obstacle_placed: bool = False
     frozen: Wrench | None = None  # ft_dead: the reading the sensor froze at
     odom: np.ndarray | None = None  # wheel_slip: (x, y, yaw) the odometry reports
@@ -145,8 +146,10 @@ class FaultInjector:
                 # A person's push builds up and fades: sin^2 over the pulse, peak ``torque``.
                 phase = (t - st.push_since) / max(push.duration, 1e-9)
                 on = phase < 1.0
-                torque = push.torque * math.sin(math.pi * phase) ** 2 if on else 0.0
-                w.data.qfrc_applied[self._hinge_dof] = self._closing_sign * torque
+                torque = self._closing_sign * (push.torque * math.sin(math.pi * phase) ** 2 if on else 0.0)
+                # Added to whatever else pushes on the hinge (the injector's own share only).
+                w.data.qfrc_applied[self._hinge_dof] += torque - st.push_torque
+                st.push_torque = torque
                 st.push_over = not on
         obstacle = self.get(F.PathObstacle)
         if obstacle is not None and not st.obstacle_placed and t >= obstacle.at:

@@ -808,6 +808,11 @@ class _OpenLaw:
         # The governor stops the hand at 90 % of the limit: the rest is headroom for what
         # the arm and the base are still carrying when it does.
         scale = self._scale = min(force_governor(f_norm, 0.9 * self.skill.force_limit, margin=0.4), self._scale + dt)
+        if scale < 0.5 and whole_body:
+            # Held back by the force: the base stops too (the whole-body IK may still be
+            # driving it into the door while the hand's set-point waits); the arm holds.
+            self._arm_only, whole_body = True, False
+            self.events.append(f"|F| {f_norm:.0f} N: base stopped, arm only")
         rise2 = sample.rise + sample.rise_before
         if sample.rise_before > 10.0 and rise2 > self.REFLEX_RISE and not self._arm_only:
             # Two samples up, one after the other (a spike of the sensor is one sample): an impact.

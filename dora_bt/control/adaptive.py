@@ -65,6 +65,7 @@ clipped to 0.05 m/s) give ``alpha k = 6 rad/s`` at 3000 N/m and stay stable to a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -216,7 +217,7 @@ class AdaptiveDoorController:
     def _radial(self, p_hand: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """(r_hat hand -> hinge, opening tangent, radius) about the current estimate."""
         r = _horizontal(self._p_hinge) - p_hand
-        radius = float(np.linalg.norm(r))
+        radius = math.hypot(r[0], r[1])  # horizontal
         if radius < self.config.min_radius:
             raise ControlError(f"hinge estimate {radius:.3f} m from the hand (< {self.config.min_radius} m)")
         r_hat = r / radius
@@ -261,7 +262,7 @@ class AdaptiveDoorController:
             f_radial=f_radial,
             f_radial_error=df,
             door_angle_est=self._sense * swept_ccw,
-            radius_est=float(np.linalg.norm(x_now)),
+            radius_est=math.hypot(x_now[0], x_now[1]),
             hand_yaw_world=yaw,
             taring=taring,
         )
@@ -269,7 +270,7 @@ class AdaptiveDoorController:
     def _chord_update(self, p: np.ndarray) -> None:
         """Recursive least squares on ``u . (p0 - m) = 0`` for the chord just travelled."""
         chord = (p - self._chord_start)[:2]
-        w = float(np.linalg.norm(chord))
+        w = math.hypot(chord[0], chord[1])
         if w < self.config.chord_length:
             return
         u = chord / w

@@ -19,6 +19,7 @@ applies to the hand*, in N, here expressed in the world frame.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -246,6 +247,7 @@ class WrenchConditioner:
         self._sum = np.zeros(3)
         self._count = 0
         self._history: list[np.ndarray] = []  # tared sensor-frame samples, newest last
+        self._norms: list[float] = []  # their norms
         self._last_stamp: float | None = None
         self._stale_since: float | None = None
         self.steps_tared = 0
@@ -254,15 +256,10 @@ class WrenchConditioner:
     def taring(self) -> bool:
         return self._count < self.tare_samples
 
-    def _flat(self, samples: list[np.ndarray]) -> tuple[bool, np.ndarray]:
-        med = np.median(np.array(samples), axis=0)
-        return all(float(np.linalg.norm(x - med)) <= self.flat_tolerance for x in samples), med
-
     def update(self, force_sensor: np.ndarray, R_world_sensor: np.ndarray, stamp: float, t: float) -> ForceSample:
         """One reading: the force in the sensor frame (3,), the sensor's orientation, the
-        reading's stamp and the time now (s)."""
+        reading's stamp and the time now (s). Called at 100 Hz: small arrays, no np.median."""
         f = np.asarray(force_sensor, dtype=float).reshape(3)
-
         if self._last_stamp is not None and stamp <= self._last_stamp:
             stale = t - self._last_stamp
         else:
@@ -271,27 +268,43 @@ class WrenchConditioner:
         if self.taring:
             self._sum += f
             self._count += 1
-        tared = f - self._sum / self._count
-        if stale == 0.0:  # only new readings enter the history
-            self._history = (self._history + [tared])[-5:]
+        bias = self._sum / self._count
+        tared = f - bias
         h = self._history
-        if not self.taring and len(h) == 5:
-            flat_before, before = self._flat(h[:3])
-            flat_after, after = self._flat(h[3:])
+        if stale == 0.0:  # only new readings enter the history (and their norms)
+            h.append(tared)
+            self._norms.append(_norm(tared))
+            if len(h) > 5:
+                del h[0], self._norms[0]
+        n = self._norms
+        # A step: the jump is between the third and the fourth of the last five samples.
+        if not self.taring and len(h) == 5 and _norm(h[3] - h[2]) >= 0.8 * self.step_threshold:
+            before, after = _median3(h[0], h[1], h[2]), 0.5 * (h[3] + h[4])
             jump = after - before
-            if flat_before and flat_after and float(np.linalg.norm(jump)) >= self.step_threshold:
+            flat = all(_norm(x - before) <= self.flat_tolerance for x in h[:3]) and \
+                _norm(h[4] - h[3]) <= 2 * self.flat_tolerance
+            if flat and _norm(jump) >= self.step_threshold:
                 self._sum += jump * self._count
-                self._history = [x - jump for x in h[3:]]
+                bias = self._sum / self._count
+                self._history = h = [x - jump for x in h[3:]]
+                self._norms = n = [_norm(x) for x in h]
                 self.steps_tared += 1
-                event = (f"F/T reading jumped by {np.linalg.norm(jump):.1f} N in one sample, flat before and after: "
+                event = (f"F/T reading jumped by {_norm(jump):.1f} N in one sample, flat before and after: "
                          f"a bias step, tared away")
-                h = self._history
-        recent = np.array(h[-3:]) if h else tared[None]
-        force = np.median(recent, axis=0) if len(recent) == 3 else recent[-1]
-        rise = float(np.linalg.norm(h[-1]) - np.linalg.norm(h[-2])) if len(h) >= 2 else 0.0
-        before = float(np.linalg.norm(h[-2]) - np.linalg.norm(h[-3])) if len(h) >= 3 else 0.0
+        force = _median3(h[-3], h[-2], h[-1]) if len(h) >= 3 else (h[-1] if h else tared)
+        rise = n[-1] - n[-2] if len(n) >= 2 else 0.0
+        before = n[-2] - n[-3] if len(n) >= 3 else 0.0
         R = np.asarray(R_world_sensor)
-        return ForceSample(R @ force, self.taring, float(stale), event, R @ (f - self._sum / self._count), rise, before)
+        return ForceSample(R @ force, self.taring, float(stale), event, R @ (f - bias), rise, before)
+
+
+def _norm(v: np.ndarray) -> float:
+    return math.sqrt(float(v @ v))
+
+
+def _median3(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Per-axis median of three vectors."""
+    return np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
 
 
 def force_governor(force: float, limit: float, margin: float = 0.3) -> float:

@@ -740,6 +740,7 @@ class _OpenLaw:
         self._stalled_since: float | None = None
         self._scale = 1.0
         self._arm_only = False  # after an impact or a stop: the base halts, the arm alone holds the hand
+        self._following = False  # arm only since, the base on the follow servo
         self._impact: tuple[float, float, float] | None = None  # (t, door angle deg, rise N) of the last impact
         # Travel of the hand along its path (m, horizontal): a 90 deg opening sweeps about
         # radius * pi/2 whatever the hinge estimate does; see AdaptiveOpen.
@@ -765,14 +766,14 @@ class _OpenLaw:
         """Set-point velocity that gives way to a force above 90 % of the limit (m/s,
         along the force the environment applies: a door pushed shut by a person, a
         closer stronger than the grip can hold, moves the hand instead of loading it)."""
-        f = float(np.linalg.norm(force))
+        f = math.hypot(*force)
         excess = f - 0.9 * self.skill.force_limit
         return np.zeros(3) if excess <= 0 else 0.003 * excess * force / f
 
     def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
         sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
         force = sample.force_world
-        f_norm = float(np.linalg.norm(force))
+        f_norm = math.hypot(*force)
         self.peak_force = max(self.peak_force, f_norm)
         if sample.event:
             self.events.append(sample.event)
@@ -800,7 +801,7 @@ class _OpenLaw:
             self._stop(T_world_hand, "control", str(e), t)
             return self.T_hold, whole_body
         self.skill.last_output = out
-        self.travel += float(np.linalg.norm((T_world_hand[:3, 3] - self._p_prev)[:2]))
+        self.travel += math.hypot(*(T_world_hand[:2, 3] - self._p_prev[:2]))
         self._p_prev = T_world_hand[:3, 3].copy()
         # The scale drops at once and recovers at 1/s: against a stiff constraint (a
         # latched door: 27 kN/m) a scale that came straight back would lurch the hand in
@@ -842,9 +843,14 @@ class _OpenLaw:
                 return self.T_hold, whole_body
         else:
             self._stalled_since = None
-        if self._arm_only and self.T_hold is None and scale >= 0.9 and self.skill.base == "whole_body":
-            self._arm_only = False  # the load is gone (a push that ended): the base takes part again
-            self.events.append("load gone: whole-body motion again")
+        if self._arm_only and not self._following and self.T_hold is None and scale >= 0.9 \
+                and self.skill.base == "whole_body":
+            # The load is gone (a push that ended): the base takes part again, as a push
+            # door's does (the follow servo, arm-only IK). Not whole-body again: back in
+            # whole-body mode, the base-to-leaf collision rows the arm-only interval let
+            # come close kick the base away (152 N in a step, on a wide door at 81 deg).
+            self._following = True
+            self.events.append("load gone: the base follows the hand (arm-only IK)")
         self.p_cmd = self.p_cmd + (out.v_ref * scale + self._yield(force, dt)) * dt
         T = np.eye(4)
         T[:3, :3] = _rotation(Z_WORLD, out.hand_yaw_world) @ self.R0
@@ -870,8 +876,10 @@ class _OpenLaw:
             self.reached = True
             self.t_reached = t
             self._stop(T, None, None, t)
-        if self.skill.base == "follow":
+        if self.skill.base == "follow" or (self._following and scale >= 0.5):
             self._follow(T_world_hand)
+        elif self._following:
+            self.robot.command_base(0.0, 0.0)
         return T, whole_body
 
     def _follow(self, T_world_hand: np.ndarray) -> None:

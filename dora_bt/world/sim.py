@@ -348,13 +348,21 @@ class World:
             setpoint = _approach(self._hand_setpoint, self._hand_goal, MAX_HAND_SPEED * dt, MAX_HAND_TURN * dt)
             # Arm-only IK depends on q_cmd and the set-point alone: once it has converged on
             # a set-point that stays put, the next solve would return the same zero velocity.
+            # (Not while the base moves: the arm must then make up for it.)
+            base_moving = bool(np.any(np.abs(self.data.qvel[self._base_dof]) > 1e-4))
             settled = (
-                not self._whole_body and self._ik_idle and np.array_equal(setpoint, self._hand_setpoint)
+                not self._whole_body and self._ik_idle and not base_moving
+                and np.array_equal(setpoint, self._hand_setpoint)
             )
             self._hand_setpoint = setpoint
             if settled:
                 return
-            v = self.ik.solve(self._q_for_ik(), setpoint, dt, self._whole_body)
+            q = self._q_for_ik()
+            if not self._whole_body and base_moving:
+                # Arm only on a moving base (following a door, coasting to a stop): solve for
+                # where the base will be at the end of this step, not where it was.
+                q[self._base_qpos] += self.data.qvel[self._base_dof] * dt
+            v = self.ik.solve(q, setpoint, dt, self._whole_body)
             self._ik_idle = float(np.max(np.abs(v[self.ik.arm_dofs]))) < 1e-4  # rad/s: a 1 microradian step
             self.q_cmd = self.q_cmd + v[self.ik.arm_dofs] * dt
             if self._whole_body:

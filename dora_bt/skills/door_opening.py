@@ -470,13 +470,20 @@ class Unlatch(Skill):
         """The hand with the lever turned down ``theta`` rad, moved ``give`` m the way the
         door opens."""
         tg = self.target
-        axis = np.cross(Z_WORLD, tg.lever_dir_world)
-        R = _rotation(axis, theta)
+        R = _rotation(self.spindle_axis, theta)
         s = tg.spindle_world
         T = np.eye(4)
         T[:3, :3] = R @ self.T_grasp[:3, :3]
         T[:3, 3] = s + R @ (self.T_grasp[:3, 3] - s) + give * tg.n_open_world
         return T
+
+    @property
+    def spindle_axis(self) -> np.ndarray:
+        """The lever's axis of turn: the door's normal (better measured than the bar's own
+        direction, whose tilt towards the door would turn the press into a push on the
+        leaf), signed so that a positive angle takes the bar's free end down."""
+        n = self.target.n_open_world
+        return n if float(np.cross(Z_WORLD, self.target.lever_dir_world) @ n) >= 0 else -n
 
     def _start(self, robot: Robot) -> None:
         # Start from the commanded grasp pose, not the measured one: the set-point is
@@ -566,6 +573,7 @@ class _UnlatchLaw:
         pulled along the bar by it, and follows."""
         sk = self.skill
         radial = sk.pose_at(self.theta)[:3, 3] - sk.target.spindle_world
+        radial -= (radial @ sk.spindle_axis) * sk.spindle_axis
         norm = float(np.linalg.norm(radial))
         if norm < 1e-6:
             return
@@ -634,7 +642,7 @@ class _UnlatchLaw:
             # the press: a press can leave the hand pulling the leaf onto its stop, and the
             # test's first millimetre relieves that preload, which is no resistance.
             f = max(float(-(sample.force_world @ sk.target.n_open_world)),
-                    float(np.linalg.norm(test.force_world)) - 2 * sk.give_force)
+                    float(np.linalg.norm(test.force_world)) - 20.0)  # a preload's relief counts up to 20 N
             travelled = float((T_world_hand[:3, 3] - self._p_test0) @ sk.target.n_open_world)
             self.give_measured = travelled
             if travelled >= sk.give_travel:
@@ -643,17 +651,22 @@ class _UnlatchLaw:
                                    f"{math.degrees(self.theta):.0f} deg")
                 return self.T_goal, False
             self._over = self._over + 1 if f >= sk.give_force else 0
-            if self._over >= 2 or self.give >= sk.give_travel + 0.015:
+            if self._over >= 2 or f >= 1.5 * sk.give_force or self.give >= sk.give_travel + 0.015:
                 self.events.append(f"no give at lever {math.degrees(self.theta):.0f} deg: {travelled * 1e3:.1f} mm "
                                    f"under {f:.0f} N")
                 self._over = 0
                 self._enter("return", t)
                 return self.T_goal, False
-            self.give += sk.give_speed * force_governor(f, sk.give_force, margin=0.5) * dt
+            # Ramped up over 0.4 s: a heavy leaf (15 kg seen at the handle) pushed to speed in
+            # one step resists with its inertia (30 N), which is no latch.
+            ramp = min(1.0, (t - self._t_phase) / 0.4)
+            self.give += sk.give_speed * ramp * force_governor(f, sk.give_force, margin=0.5) * dt
             self.T_goal = self._pose(self.theta, self.give)
             return self.T_goal, False
         if self.phase == "return":
-            self.give = max(0.0, self.give - sk.give_speed * 2 * dt)
+            # Back to the pressed pose, slowing as the force grows (a latch that re-engaged
+            # while the door was pushed holds it: pulling back against it loads the hand).
+            self.give = max(0.0, self.give - sk.give_speed * force_governor(f, self.NORM_CAP, margin=0.5) * dt)
             self.T_goal = self._pose(self.theta, self.give)
             if self.give == 0.0 and t - self._t_phase > 0.2:
                 if self.at_stop or self.theta >= sk.max_angle - 1e-9:

@@ -274,6 +274,10 @@ def _outcome(tree, world, status, wall: float, record, limit: float, max_angle_d
     if status_name == "SUCCESS":
         reason = (f"tree succeeded; the door opened to {max_angle_deg:.0f} deg" if opened
                   else f"tree succeeded, but the door was not opened (it reached {max_angle_deg:.1f} deg)")
+        final = float(np.rad2deg(truth.angle))
+        if final < max_angle_deg - 10.0:
+            # A closer swings it back once the robot lets go: holding it open is not this tree's job.
+            reason += f", and swung back to {final:.0f} deg once let go"
     door, handle, hinge = (blackboard_value(k) for k in ("door", "handle", "hinge"))
     hinge_point = None
     for n in nodes:

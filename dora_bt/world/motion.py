@@ -44,6 +44,8 @@ from .robot import (
 # the rigid door); 0.03 and 1.0 trip the force limit on some (a base too free, or one
 # that barely moves and leaves the arm stretched).
 BASE_DAMPING = 0.2
+WHOLE_BODY_BASE_SPEED = 0.3  # m/s
+WHOLE_BODY_BASE_YAW_RATE = 0.4  # rad/s
 
 
 def _dofs(model: mujoco.MjModel, joints) -> list[int]:
@@ -110,7 +112,12 @@ class ArmIK:
         self.posture_task = mink.PostureTask(model, cost=posture_cost)
         limits = ur10_limits()
         velocities = dict(zip(ARM_JOINTS, limits.velocity))
-        velocities.update({BASE_JOINTS[0]: MAX_BASE_SPEED, BASE_JOINTS[1]: MAX_BASE_SPEED, BASE_JOINTS[2]: MAX_BASE_YAW_RATE})
+        # The base under whole-body IK carries the arm holding a door: at most 0.3 m/s and
+        # 0.4 rad/s (a MiR's own limits are 1.1 and 1.0), so that it can stop within a few
+        # cm when the door's force says so (at 0.7 rad/s, on a 1.1 m door, a stop loaded
+        # the grasp by 40 N in 20 ms).
+        velocities.update({BASE_JOINTS[0]: WHOLE_BODY_BASE_SPEED, BASE_JOINTS[1]: WHOLE_BODY_BASE_SPEED,
+                           BASE_JOINTS[2]: WHOLE_BODY_BASE_YAW_RATE})
         self.limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, velocities)]
         self.collision_limit = None
         if door_geoms and arm_geoms:
@@ -260,6 +267,8 @@ class ArmIK:
             constraints=constraints,
         )
 
+    keep_posture = False  # set while a hand controller that dropped to arm only runs: no pull towards home
+
     def _switch_posture(self, q: np.ndarray, whole_body: bool) -> None:
         """Whole body: the posture target is the arm's posture when whole-body motion
         began, not home. Against home, the arm at a grasp is far from its target and the
@@ -270,7 +279,7 @@ class ArmIK:
         if whole_body and self._whole_body_since is None:
             self._whole_body_since = q.copy()
             self.posture_task.set_target(q)
-        elif not whole_body and self._whole_body_since is not None:
+        elif not whole_body and self._whole_body_since is not None and not self.keep_posture:
             self._whole_body_since = None
             self.posture_task.set_target(self._posture_home)
 

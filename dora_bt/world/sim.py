@@ -357,6 +357,9 @@ class World:
             self._hand_setpoint = setpoint
             if settled:
                 return
+            # A hand controller that drops from whole body to arm only (a stop under load)
+            # keeps the arm's posture target: home would pull the hand off its set-point.
+            self.ik.keep_posture = self._controller is not None
             q = self._q_for_ik()
             if not self._whole_body and base_moving:
                 # Arm only on a moving base (following a door, coasting to a stop): solve for

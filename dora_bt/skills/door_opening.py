@@ -479,11 +479,12 @@ class Unlatch(Skill):
 
     @property
     def spindle_axis(self) -> np.ndarray:
-        """The lever's axis of turn: the door's normal (better measured than the bar's own
-        direction, whose tilt towards the door would turn the press into a push on the
-        leaf), signed so that a positive angle takes the bar's free end down."""
-        n = self.target.n_open_world
-        return n if float(np.cross(Z_WORLD, self.target.lever_dir_world) @ n) >= 0 else -n
+        """The lever's axis of turn: horizontal, across the bar as measured (z x the bar's
+        direction), so that a positive angle takes the bar's free end down. (The door's
+        normal instead, better measured than the bar, changed the hand's roll at the start
+        of the opening enough to fail wide pull doors at 80 deg: 13 of 100 against 2.)"""
+        a = np.cross(Z_WORLD, self.target.lever_dir_world)
+        return a / np.linalg.norm(a)
 
     def _start(self, robot: Robot) -> None:
         # Start from the commanded grasp pose, not the measured one: the set-point is
@@ -822,11 +823,6 @@ class _OpenLaw:
         # The governor stops the hand at 90 % of the limit: the rest is headroom for what
         # the arm and the base are still carrying when it does.
         scale = self._scale = min(force_governor(f_norm, 0.9 * self.skill.force_limit, margin=0.4), self._scale + dt)
-        if scale < 0.5 and whole_body:
-            # Held back by the force: the base stops too (the whole-body IK may still be
-            # driving it into the door while the hand's set-point waits); the arm holds.
-            self._arm_only, whole_body = True, False
-            self.events.append(f"|F| {f_norm:.0f} N: base stopped, arm only")
         rise2 = sample.rise + sample.rise_before
         if sample.rise_before > 10.0 and rise2 > self.REFLEX_RISE and not self._arm_only:
             # Two samples up, one after the other (a spike of the sensor is one sample): an impact.

@@ -44,8 +44,6 @@ from .robot import (
 # the rigid door); 0.03 and 1.0 trip the force limit on some (a base too free, or one
 # that barely moves and leaves the arm stretched).
 BASE_DAMPING = 0.2
-WHOLE_BODY_BASE_SPEED = 0.3  # m/s
-WHOLE_BODY_BASE_YAW_RATE = 0.4  # rad/s
 
 
 def _dofs(model: mujoco.MjModel, joints) -> list[int]:
@@ -112,12 +110,7 @@ class ArmIK:
         self.posture_task = mink.PostureTask(model, cost=posture_cost)
         limits = ur10_limits()
         velocities = dict(zip(ARM_JOINTS, limits.velocity))
-        # The base under whole-body IK carries the arm holding a door: at most 0.3 m/s and
-        # 0.4 rad/s (a MiR's own limits are 1.1 and 1.0), so that it can stop within a few
-        # cm when the door's force says so (at 0.7 rad/s, on a 1.1 m door, a stop loaded
-        # the grasp by 40 N in 20 ms).
-        velocities.update({BASE_JOINTS[0]: WHOLE_BODY_BASE_SPEED, BASE_JOINTS[1]: WHOLE_BODY_BASE_SPEED,
-                           BASE_JOINTS[2]: WHOLE_BODY_BASE_YAW_RATE})
+        velocities.update({BASE_JOINTS[0]: MAX_BASE_SPEED, BASE_JOINTS[1]: MAX_BASE_SPEED, BASE_JOINTS[2]: MAX_BASE_YAW_RATE})
         self.limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, velocities)]
         self.collision_limit = None
         if door_geoms and arm_geoms:

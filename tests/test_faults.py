@@ -205,11 +205,6 @@ def test_the_mission_meets_each_fault_as_expected_and_holds_the_force_limit(faul
     assert (out["peak_force_n"] or 0.0) <= 88.0
 
 
-def test_a_door_ajar_is_seen_and_named():
-    out = run_mission(None, door=_door(initial_angle=8.0))
-    assert out["status"] == "FAILURE" and "door ajar" in out["reason"]
-
-
 def _door(**fields):
     from dora_bt.world import DoorSpec
 

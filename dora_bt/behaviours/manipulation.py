@@ -128,7 +128,8 @@ class Unlatch(SkillChain):
 
 
 class AdaptiveOpen(SkillChain):
-    """Open along the adaptive arc (whole-body, 100 Hz) to ``target_angle_deg``; on the
+    """Open along the adaptive arc (whole-body, 100 Hz) to ``target_angle_deg`` (the door's
+    angle: a door left ajar, ``target.initial_angle``, has the rest of the way to go); on the
     force limit or a lost grasp it lets go, backs off and fails, writing ``fault``."""
 
     INPUT_PORTS = {
@@ -150,8 +151,11 @@ class AdaptiveOpen(SkillChain):
         self.peak_force_n, self._events_seen = 0.0, 0
         self.force_limit = float(self.get_input("force_limit"))
         config = AdaptiveConfig(force_feedback=bool(self.get_input("force_feedback")))
-        target_angle = np.deg2rad(float(self.get_input("target_angle_deg")))
-        return [skills.AdaptiveOpen(self.get_input("target"), config=config, force_limit=self.force_limit, target_angle=target_angle)]
+        target = self.get_input("target")
+        # A door left ajar has the rest of the way to go (at least 10 deg: a leaf measured
+        # about open still gets a pull to show that it is).
+        target_angle = max(np.deg2rad(float(self.get_input("target_angle_deg"))) - target.initial_angle, np.deg2rad(10.0))
+        return [skills.AdaptiveOpen(target, config=config, force_limit=self.force_limit, target_angle=target_angle)]
 
     def on_poll(self, skill, result) -> None:
         self.control_output = skill.last_output

@@ -7,6 +7,7 @@ from py_trees.ports import PortInformation
 
 from ..navigation import ObstacleWatch, PathFollower, PlanningError, clearance_map, plan_path, wrap
 from ..perception import DoorEstimate
+from ..perception.ajar import AJAR_DEG, measure_ajar
 from ..perception.relocalise import observe_plane_near
 from ..skills.door_opening import DoorTarget, standoff_base_pose
 from .base import RobotBehaviour, Status, parameter
@@ -152,6 +153,11 @@ class Navigate(RobotBehaviour):
         self._t0 = 0.0
 
     def goal_for(self, target, robot_xy) -> tuple[float, float, float]:
+        ajar = measure_ajar(target, self.robot.static_map()) if target.hinge_index is not None else None
+        if ajar is not None and ajar.angle_deg > AJAR_DEG and ajar.opens == "push":
+            # A push door left ajar stands turned beyond its wall: from in front of the leaf
+            # the casing hides it. Face the doorway instead.
+            return facing_pose(ajar.doorway_center, ajar.wall_normal, robot_xy, self.distance, self.lateral)
         return facing_pose(np.asarray(target.center), np.asarray(target.normal), robot_xy, self.distance, self.lateral)
 
     def read_settings(self) -> None:
@@ -271,7 +277,9 @@ class NavigateToHandle(Navigate):
         # the wall next to it (flush with a pull door's face; a push door's sits deeper).
         R, t = self._moved[:3, :3], self._moved[:3, 3]
         center, n_view = R @ np.asarray(door.center, dtype=float) + t, R @ np.asarray(door.normal_to_viewer, dtype=float)
-        seen = observe_plane_near(self.robot.rgbd(), center, n_view, half_width=3.0)
+        # A leaf left ajar is not in the wall's plane: only the leaf itself counts.
+        half_width = 3.0 if self._target.initial_angle == 0.0 else 0.45 * door.width
+        seen = observe_plane_near(self.robot.rgbd(), center, n_view, half_width=half_width)
         if seen is None:
             self.event("door face not in view on arrival: odometry not checked")
             self._set_output("corrected", self._target)

@@ -12,6 +12,7 @@ import dataclasses
 
 from .. import perception
 from ..errors import DoraError
+from ..perception.ajar import AJAR_DEG, measure_ajar
 from ..perception.holes import fill_speckle_holes
 from ..navigation import PathFollower, PlanningError
 from ..skills.door_opening import DoorTarget
@@ -131,7 +132,8 @@ class DetectDoor(_FrameCollector):
 class RemeasureIfAtEdge(_FrameCollector):
     """If the view of ``door`` is not to be trusted (at the image border, oblique, far),
     drive to the viewpoint perception proposes and measure again; SUCCESS with the
-    (possibly refined) ``door``. FAILURE only if the viewpoint cannot be reached."""
+    (possibly refined) ``door``; the estimate from afar where the door is not seen from
+    there. FAILURE only if the viewpoint cannot be reached."""
 
     INPUT_PORTS = {
         "door": PortInformation(data_type=perception.DoorEstimate, description="DoorEstimate to check"),
@@ -201,8 +203,12 @@ class RemeasureIfAtEdge(_FrameCollector):
             return Status.RUNNING
         refined = self._fused()
         if refined is None:
-            self.feedback_message = "door lost from the new viewpoint"
-            return Status.FAILURE
+            # Seen from the side (a leaf left ajar, turned out of its casing, hides behind it
+            # from in front of the leaf), the door may be out of sight: the estimate from
+            # afar stands, and the door is measured again from close up anyway.
+            self.event("door lost from the new viewpoint: keeping the estimate from afar")
+            self._set_output("refined", door)
+            return Status.SUCCESS
         self._set_output("refined", refined)
         self.event(f"re-measured door at ({refined.center[0]:.2f}, {refined.center[1]:.2f}) m")
         return Status.SUCCESS
@@ -210,25 +216,6 @@ class RemeasureIfAtEdge(_FrameCollector):
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID and self.robot is not None:
             self.robot.command_base(0.0, 0.0)
-
-
-def leaf_turn_from_wall(grid, door) -> float | None:
-    """Degrees between the measured leaf and the wall the map shows around it (the wall's
-    direction from the occupied cells within 1.2 m of the door's centre); None where the
-    map shows no wall there."""
-    occ = np.argwhere(grid.occupied)
-    if len(occ) == 0:
-        return None
-    xy = grid.origin + (occ[:, ::-1] + 0.5) * grid.resolution
-    near = xy[np.linalg.norm(xy - np.asarray(door.center)[:2], axis=1) < 1.2]
-    if len(near) < 10:
-        return None
-    q = near - near.mean(axis=0)
-    _, vecs = np.linalg.eigh(q.T @ q)
-    wall = vecs[:, 1]  # the direction the cells spread along
-    n = np.asarray(door.normal, dtype=float)[:2]
-    n = n / np.linalg.norm(n)
-    return float(np.degrees(np.arcsin(min(1.0, abs(float(n @ wall))))))
 
 
 class DetectHandle(_FrameCollector):
@@ -248,7 +235,8 @@ class DetectHandle(_FrameCollector):
                                     description="the door as measured with the handle (the frame of target)"),
     }
 
-    AJAR_DEG = 4.0  # a leaf turned more than this from its wall is open, not closed
+    AJAR_DEG = AJAR_DEG  # a leaf turned more than this from its wall is open, not closed
+    AJAR_MAX_DEG = 75.0  # an open leaf turned further than this is not grasped at its handle
     GRASP_FROM_END = 0.03  # m, the grasp's distance from the bar's free end (at least its middle)
 
     def initialise(self) -> None:
@@ -274,12 +262,22 @@ class DetectHandle(_FrameCollector):
             self.feedback_message = "no handle/hinge found"
             self.event(self.feedback_message)
             return Status.FAILURE
-        ajar = leaf_turn_from_wall(self.robot.static_map(), door)
-        if ajar is not None and ajar > self.AJAR_DEG:
-            self.feedback_message = (f"door ajar: its leaf is turned {ajar:.0f} deg from the wall it closes into; "
-                                     f"opening a door left ajar is not supported yet")
-            self.event(self.feedback_message)
-            return Status.FAILURE
+        initial_angle = 0.0
+        ajar = measure_ajar(door, self.robot.static_map())
+        if ajar is not None and ajar.angle_deg > self.AJAR_DEG:
+            if ajar.opens is None:
+                self.feedback_message = (f"door ajar: its leaf is turned {ajar.angle_deg:.0f} deg from the wall, "
+                                         f"its free edge {ajar.free_edge_offset:+.2f} m off it: which way it opens is unclear")
+                self.event(self.feedback_message)
+                return Status.FAILURE
+            if ajar.angle_deg > self.AJAR_MAX_DEG:
+                self.feedback_message = (f"door ajar: its leaf stands {ajar.angle_deg:.0f} deg open, more than the "
+                                         f"{self.AJAR_MAX_DEG:.0f} deg this node opens from")
+                self.event(self.feedback_message)
+                return Status.FAILURE
+            door, initial_angle = ajar.door, float(np.radians(ajar.angle_deg))
+            self.event(f"door ajar: its leaf stands {ajar.angle_deg:.0f} deg open ({door.opens}, hinge {door.hinge_side}): "
+                       f"opening it the rest of the way")
         handle = fused_handle.estimate
         n_view = door.normal_to_viewer
         offset = handle.grasp_point - door.center
@@ -306,6 +304,7 @@ class DetectHandle(_FrameCollector):
             opens=door.opens,
             handle_length=length,
             p_spindle_world=spindle,
+            initial_angle=initial_angle,
         )
         self._set_output("handle", handle)
         self._set_output("hinge", door.hinge_point)

@@ -117,6 +117,7 @@ class GeometricDoorDetector:
         p, z = cloud.p_world, cloud.z
         keep = (cloud.frac > 0.6) & (z < self.max_range) & (p[:, 2] > self.floor_z + 0.15) & (p[:, 2] < self.floor_z + 2.7)
         p, z = p[keep], z[keep]
+        p_all, z_all = p, z
         cam = frame.T_world_camera[:3, 3]
         rng = np.random.default_rng(self.seed)
         out = []
@@ -129,7 +130,15 @@ class GeometricDoorDetector:
                 break
             c, n, inl = fit
             pf = PlaneFrame.from_plane(c, n, cam)
-            out.append((pf, pf.to_plane(p[inl])))
+            if out:
+                # A plane found after a wall (a leaf left ajar, turned from it) spans all the
+                # blocks on it, also those the wall's band took: its hinge side lies within
+                # that band, and without it the leaf was cut to half its width.
+                tol_all = 3.0 * depth_sigma(z_all, self.depth_sigma_k) / BLOCK + 0.02
+                on = np.abs((p_all - c) @ pf.normal) < tol_all
+                out.append((pf, pf.to_plane(p_all[on])))
+            else:
+                out.append((pf, pf.to_plane(p[inl])))
             # Remove the wall with a generous band: a recessed leaf belongs to it.
             near = np.abs((p - c) @ pf.normal) < np.maximum(tol, 0.12)
             p, z = p[~near], z[~near]

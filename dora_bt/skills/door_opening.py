@@ -33,6 +33,7 @@ Lever kinematics. The bar turns about the spindle axis (the leaf normal). With
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -94,7 +95,8 @@ class DoorTarget:
     ``p_hinge_world``: any point on the (vertical) hinge axis.
     ``opens``: ``"pull"`` or ``"push"``. ``handle_length`` (m): the bar's length; the
     spindle is taken at ``p_handle - lever_dir * handle_length / 2`` unless
-    ``p_spindle_world`` is given.
+    ``p_spindle_world`` is given. ``initial_angle`` (rad): how far the leaf already stands
+    open (a door left ajar; its poses above are where the leaf is now).
     """
 
     p_handle_world: np.ndarray
@@ -104,10 +106,13 @@ class DoorTarget:
     opens: str
     handle_length: float = 0.13
     p_spindle_world: np.ndarray | None = None
+    initial_angle: float = 0.0
 
     def __post_init__(self):
         if self.opens not in ("pull", "push"):
             raise InvalidSpec("DoorTarget", "opens", self.opens, "'pull' or 'push'")
+        if not 0.0 <= self.initial_angle < math.pi / 2:
+            raise InvalidSpec("DoorTarget", "initial_angle", self.initial_angle, "in [0, pi/2) rad")
         if not 0.02 <= self.handle_length <= 0.4:
             raise InvalidSpec("DoorTarget", "handle_length", self.handle_length, "in [0.02, 0.4] m")
         for name in ("p_handle_world", "p_hinge_world"):
@@ -163,7 +168,23 @@ class DoorTarget:
             opens=self.opens,
             handle_length=self.handle_length,
             p_spindle_world=None if self.p_spindle_world is None else R @ self.p_spindle_world + t,
+            initial_angle=self.initial_angle,
         )
+
+    def closed(self) -> "DoorTarget":
+        """The target as the leaf would stand closed: turned back about the hinge axis by
+        ``initial_angle``, the way that takes the handle against ``n_open_world`` (itself
+        when the leaf is closed)."""
+        if self.initial_angle == 0.0:
+            return self
+        lat = self.latch_dir_world
+        # Opening turns the latch edge towards n_open: closing turns it back.
+        sign = -1.0 if float(np.cross(lat, self.n_open_world) @ Z_WORLD) > 0 else 1.0
+        R = _rotation(Z_WORLD, sign * self.initial_angle)
+        h = self.p_hinge_world
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, h - R @ h
+        return dataclasses.replace(self.moved(T), initial_angle=0.0)
 
     def grasp_pose(self, yaw: float = 0.0) -> np.ndarray:
         """T_world_hand with the hand frame's origin on the grasp point (module docstring).
@@ -229,6 +250,14 @@ def standoff_base_pose(target: DoorTarget, distance: float | None = None, latera
     * push: 0.85 m, base centred in the doorway (leaving the opened leaf and its
       lever room), facing straight through, so that it can follow into the doorway.
     """
+    ajar = target.initial_angle
+    if ajar > 0.0 and target.opens == "push":
+        # A push door left ajar stands beyond its wall: the base parks as for the closed
+        # door (centred in the doorway, facing through), nearer by as much as the handle
+        # went beyond the wall, but no nearer to the wall's face than 0.62 m.
+        radius = float(np.linalg.norm((target.p_handle_world - target.p_hinge_world)[:2]))
+        target = target.closed()
+        distance = distance if distance is not None else max(0.85 - radius * math.sin(ajar), 0.62)
     n = target.n_robot_world
     latch = target.latch_dir_world
     radius = float(np.linalg.norm((target.p_handle_world - target.p_hinge_world)[:2]))

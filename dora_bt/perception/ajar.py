@@ -1,0 +1,118 @@
+"""A leaf left ajar: how far it stands open, and which way, from the leaf against the map.
+
+A closed leaf lies in its wall. One left ajar is turned about its hinge out of it, towards
+the side it opens to: its free (latch) edge stands in front of the wall for a door that
+opens towards the viewer (pull), behind it for one that opens away (push). The leaf's
+measured plane says how far it is turned but not which way; the recess test of
+:func:`~dora_bt.perception.estimation.estimate_door_from_detection`, made for a leaf in its
+casing, reads an ajar leaf the wrong way round. The map the robot navigates by shows the
+wall, so the side comes from where the free edge stands against it.
+
+numpy only: the map is the robot's :class:`~dora_bt.interface.OccupancyGrid`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .estimation import DoorEstimate, EstimatorConfig
+
+Z_UP = np.array([0.0, 0.0, 1.0])
+
+AJAR_DEG = 4.0
+"""A leaf turned more than this (deg) from its wall is open, not closed (the map's wall and the
+leaf's plane agree within 1-2 deg on a closed door)."""
+
+
+@dataclass(frozen=True)
+class WallLine:
+    """The map's wall around a door: a ``point`` on its centre line and its ``direction``
+    (unit, in x-y), from ``cells`` occupied cells."""
+
+    point: np.ndarray
+    direction: np.ndarray
+    cells: int
+
+
+def wall_near(grid, point, radius: float = 1.2, min_cells: int = 10) -> WallLine | None:
+    """The wall the map shows within ``radius`` m of ``point`` (x-y): the centroid and the
+    principal direction of the occupied cells there; None where there are too few."""
+    occ = np.argwhere(grid.occupied)
+    if len(occ) == 0:
+        return None
+    xy = grid.origin + (occ[:, ::-1] + 0.5) * grid.resolution
+    near = xy[np.linalg.norm(xy - np.asarray(point, dtype=float)[:2], axis=1) < radius]
+    if len(near) < min_cells:
+        return None
+    c = near.mean(axis=0)
+    q = near - c
+    _, vecs = np.linalg.eigh(q.T @ q)
+    return WallLine(point=c, direction=vecs[:, 1], cells=len(near))
+
+
+def leaf_turn_deg(door: DoorEstimate, wall: WallLine) -> float:
+    """Degrees between the measured leaf and the wall (0: in the wall's plane)."""
+    n = np.asarray(door.normal, dtype=float)[:2]
+    n = n / np.linalg.norm(n)
+    return float(np.degrees(np.arcsin(min(1.0, abs(float(n @ wall.direction))))))
+
+
+@dataclass(frozen=True)
+class Ajar:
+    """A leaf measured turned out of its wall: ``angle_deg`` (its opening, 0 = closed),
+    ``opens`` ('pull': its free edge stands on the viewer's side of the wall, 'push':
+    beyond it; None where the edge is too near the wall to tell), ``free_edge_offset``
+    (m, the free edge's distance from the wall's centre line, > 0 on the viewer's side)
+    and ``door``: the estimate with its opening side, normal, hinge point and hinge side
+    taken from that (unchanged where the side is unknown). ``doorway_center`` and
+    ``wall_normal``: where the leaf's centre would be closed, and the wall's normal
+    towards the viewer (to stand in front of the doorway rather than the leaf)."""
+
+    angle_deg: float
+    opens: str | None
+    free_edge_offset: float
+    door: DoorEstimate
+    doorway_center: np.ndarray
+    wall_normal: np.ndarray
+
+
+def measure_ajar(door: DoorEstimate, grid, side_margin: float = 0.08,
+                 thickness: float = EstimatorConfig.thickness_prior) -> Ajar | None:
+    """How far ``door`` (measured with its handle, so that its hinge edge is known) stands
+    open from the wall the map ``grid`` shows at its hinge; None where the map shows no
+    wall there or the hinge edge is unknown. The free edge must stand ``side_margin`` m
+    off the wall's centre line (beyond half a wall's thickness) for the side to count.
+    ``thickness``: the leaf's, between its faces (a push door's hinge point lies on the far
+    one)."""
+    if door.hinge_index is None or not np.all(np.isfinite(door.camera_position)):
+        return None
+    hinge, free = door.edges[door.hinge_index], door.edges[1 - door.hinge_index]
+    wall = wall_near(grid, hinge)
+    if wall is None:
+        return None
+    angle = leaf_turn_deg(door, wall)
+    m = np.array([-wall.direction[1], wall.direction[0]])  # the wall's normal in x-y
+    if float((door.camera_position[:2] - wall.point) @ m) < 0:
+        m = -m  # towards the viewer
+    offset = float((free[:2] - wall.point) @ m)
+    opens = "pull" if offset > side_margin else "push" if offset < -side_margin else None
+    along = wall.direction if float((free[:2] - hinge[:2]) @ wall.direction) > 0 else -wall.direction
+    doorway = np.array([*(hinge[:2] + along * door.width / 2), door.center[2]])
+    normal = np.array([m[0], m[1], 0.0])
+    if opens is None:
+        return Ajar(angle, None, offset, door, doorway, normal)
+    n_view = door.normal_to_viewer
+    n_open = n_view if opens == "pull" else -n_view
+    fixed = door
+    if door.hinge_point is not None:
+        # The hinge point lies on the face of the opening side (the far face for a push).
+        hp = door.hinge_point - float((door.hinge_point - door.center) @ n_view) * n_view
+        if opens == "push":
+            hp = hp - thickness * n_view
+        side = "left" if float((hp - door.center) @ np.cross(n_open, Z_UP)) > 0 else "right"
+        fixed = dataclasses.replace(door, normal=n_open, opens_towards_viewer=opens == "pull", hinge_point=hp,
+                                    hinge_side=side)
+    return Ajar(angle, opens, offset, fixed, doorway, normal)

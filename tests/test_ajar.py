@@ -1,0 +1,75 @@
+"""Doors left ajar (``DoorSpec.initial_angle``): perception measures the open leaf against
+the map (its angle, the side it opens to, its hinge), and the default tree opens it the rest
+of the way. Real rendering and physics; the simulator's truth only scores."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dora_bt import perception
+from dora_bt.perception.ajar import measure_ajar
+from dora_bt.runner import Start, run_mission
+from dora_bt.skills.door_opening import DoorTarget
+from dora_bt.world import DoorSpec
+
+
+def _measure(dora_world, spec: DoorSpec, seed: int, start: Start):
+    world = dora_world("random", door=spec, seed=seed, start=start)
+    frame = world.robot.rgbd()
+    estimate = None
+    for det in perception.GeometricDoorDetector().detect(frame):
+        estimate = perception.estimate_door_from_detection(frame, det)
+        if estimate is not None:
+            break
+    assert estimate is not None, "the leaf was not found"
+    return world, measure_ajar(estimate, world.robot.static_map())
+
+
+@pytest.mark.parametrize("angle, opens, hinge, seed, start", [
+    (12.0, "pull", "left", 41, Start(distance=3.5, lateral=0.4)),
+    (35.0, "pull", "right", 42, Start(distance=4.0, lateral=-0.6)),
+    (55.0, "pull", "left", 43, Start(distance=3.0, lateral=0.8)),
+    (15.0, "push", "right", 44, Start(distance=3.0, lateral=-0.3)),
+    (40.0, "push", "left", 45, Start(distance=3.5, lateral=0.2)),
+])
+def test_an_open_leaf_is_measured_against_the_map(dora_world, angle, opens, hinge, seed, start):
+    world, ajar = _measure(dora_world, DoorSpec(initial_angle=angle, opens=opens, hinge=hinge), seed, start)
+    truth = world.truth.door()
+    assert ajar is not None
+    assert ajar.angle_deg == pytest.approx(angle, abs=2.0)
+    assert ajar.opens == opens and ajar.door.opens == opens
+    assert ajar.door.hinge_side == hinge
+    assert np.linalg.norm((ajar.door.hinge_point - truth.hinge_point)[:2]) < 0.03
+
+
+def test_a_closed_leaf_is_not_ajar(dora_world):
+    _, ajar = _measure(dora_world, DoorSpec(), 46, Start(distance=3.0, lateral=0.3))
+    assert ajar is not None and ajar.angle_deg < 2.0
+
+
+def test_the_closed_target_turns_back_about_the_hinge():
+    a = math.radians(30.0)
+    # A leaf in the plane y = 0, hinge at x = 0, latch towards +x, opening towards -y (pull, robot at -y).
+    closed = DoorTarget(p_handle_world=np.array([0.8, -0.06, 1.0]), lever_dir_world=np.array([-1.0, 0.0, 0.0]),
+                        n_open_world=np.array([0.0, -1.0, 0.0]), p_hinge_world=np.array([0.0, 0.0, 1.0]), opens="pull")
+    # Open by 30 deg: about z by -30 deg takes +x towards -y.
+    c, s = math.cos(-a), math.sin(-a)
+    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    T = np.eye(4)
+    T[:3, :3] = R
+    opened = DoorTarget(**{**closed.moved(T).__dict__, "initial_angle": a})
+    back = opened.closed()
+    np.testing.assert_allclose(back.p_handle_world, closed.p_handle_world, atol=1e-9)
+    np.testing.assert_allclose(back.n_open_world, closed.n_open_world, atol=1e-9)
+    assert back.initial_angle == 0.0 and closed.closed() is closed
+
+
+@pytest.mark.parametrize("angle, opens", [(25.0, "pull"), (20.0, "push")])
+def test_the_default_tree_opens_a_door_ajar_the_rest_of_the_way(angle, opens):
+    out = run_mission(None, door=DoorSpec(initial_angle=angle, opens=opens))
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["max_door_angle_deg"] >= 90.0
+    assert (out["peak_force_n"] or 0.0) <= 88.0

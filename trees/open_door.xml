@@ -9,12 +9,12 @@
     <Timeout name="MissionTimeLimit" msec="240000">
       <Sequence name="Mission">
         <!-- Search: look; if no door is seen, turn left and right, ever wider, and look
-             again; after a full circle, back up a metre (too close to a wall to see a
-             door whole) and search once more. -->
+             again; after a full circle, back up a metre towards the most room the map
+             shows (too close to a wall to see a door whole) and search once more. -->
         <Fallback name="FindDoor">
           <SubTree ID="SearchByTurning" name="SearchHere" door="{door_seen}" origin="{search_heading}"/>
           <Sequence name="StepBackAndSearch">
-            <BackUp name="StepBack" distance="1.0" heading="{search_heading}"/>
+            <BackUp name="StepBack" distance="1.0" heading="{search_heading}" towards="open"/>
             <SubTree ID="SearchByTurning" name="SearchAgain" door="{door_seen}" origin="{search_heading_2}"/>
           </Sequence>
         </Fallback>

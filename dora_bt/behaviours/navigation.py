@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.ports import PortInformation
 
+from ..errors import DoraError
 from ..navigation import ObstacleWatch, PathFollower, PlanningError, clearance_map, plan_path, wrap
 from ..perception import DoorEstimate
 from ..perception.ajar import AJAR_DEG, measure_ajar
@@ -323,11 +324,15 @@ class NavigateToHandle(Navigate):
 class BackUp(RobotBehaviour):
     """Turn to ``heading`` (if given), then drive straight back ``distance`` m, to see
     more of the room; FAILURE when the static map shows an obstacle within the base's
-    half width on the way."""
+    half width on the way. With ``towards="open"`` the heading is the one of 16 whose
+    back-up ends where the map has the most room around the base (away from the walls it
+    stands near: a robot 1.3 m from a door sees too little of it to know it for one);
+    ``heading`` then only breaks ties."""
 
     INPUT_PORTS = {
         "heading": PortInformation(data_type=float, required=False, description="heading (rad) to back away from"),
         "distance": parameter(float, 1.0, "how far to back up (m)"),
+        "towards": parameter(str, "heading", "'heading' (back along heading, or the current one) or 'open' (to the most room)"),
     }
     OUTPUT_PORTS: dict = {}
 
@@ -343,17 +348,35 @@ class BackUp(RobotBehaviour):
         odom = self.robot.odometry()
         self._start = odom.xy
         self._heading = self.input_or_none("heading")
+        towards = str(self.get_input("towards"))
+        if towards not in ("heading", "open"):
+            raise DoraError(f"BackUp towards={towards!r}: expected 'heading' or 'open'")
         yaw = odom.yaw if self._heading is None else self._heading
-        back = -np.array([np.cos(yaw), np.sin(yaw)])
-        clear = clearance_map(self.robot.static_map())
         grid = self.robot.static_map()
-        self._blocked = False
+        clear = clearance_map(grid)
+        if towards == "open":
+            best = None
+            for k in range(16):
+                cand = float(wrap(yaw + k * np.pi / 8))
+                room = self._room_at_end(odom.xy, cand, grid, clear)
+                if room is not None and (best is None or room > best[0] + 0.02):
+                    best = (room, cand)
+            if best is not None:
+                yaw = self._heading = best[1]
+        self._blocked = self._room_at_end(odom.xy, yaw, grid, clear) is None
+        self.event("no room to back up" if self._blocked else f"backing up {self.distance:.1f} m (heading {np.rad2deg(yaw):.0f} deg)")
+
+    def _room_at_end(self, xy, yaw, grid, clear) -> float | None:
+        """The map's clearance (m) where backing up from ``xy`` at heading ``yaw`` ends;
+        None where an obstacle comes within the base's half width (+5 cm) on the way."""
+        back = -np.array([np.cos(yaw), np.sin(yaw)])
+        room = None
         for s in np.linspace(0.0, self.distance, 20):
-            i, j = grid.cell_of(odom.xy + s * back)
+            i, j = grid.cell_of(xy + s * back)
             if not (0 <= i < clear.shape[0] and 0 <= j < clear.shape[1]) or clear[i, j] < self.robot.dims.base_width / 2 + 0.05:
-                self._blocked = True
-                break
-        self.event("no room to back up" if self._blocked else f"backing up {self.distance:.1f} m")
+                return None
+            room = float(clear[i, j])
+        return room
 
     def update(self) -> Status:
         if self._blocked:

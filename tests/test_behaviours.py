@@ -97,3 +97,25 @@ def test_preempting_a_running_behaviour_stops_the_robot(dora_world):
     world.step(1.5)  # the base decelerates at its 0.5 m/s^2 limit
     odom = world.robot.odometry()
     assert abs(odom.v) < 0.01 and abs(odom.omega) < 0.01
+
+
+def test_back_up_towards_open_moves_away_from_the_walls(dora_world, run_node):
+    """1.3 m from the door's wall, facing along it: backing along the heading keeps the base
+    as near the wall; towards="open" backs into the room, where the map shows more room."""
+    from dora_bt.navigation import clearance_map
+
+    def room(world):
+        grid = world.robot.static_map()
+        i, j = grid.cell_of(world.robot.odometry().xy)
+        return float(clearance_map(grid)[i, j])
+
+    results = {}
+    for towards in ("heading", "open"):
+        world = dora_world(seed=1, start=(1.3, 0.0, 1.5708))  # 1.3 m from the door, turned to face along the wall
+        before = room(world)
+        result = run_node("BackUp", {"distance": 1.0, "towards": towards}, world=world, time_limit=20.0)
+        assert result.status == "SUCCESS", result.outcome["reason"]
+        results[towards] = (before, room(world))
+    (b0, after_heading), (b1, after_open) = results["heading"], results["open"]
+    assert after_open > after_heading + 0.3
+    assert after_open > b1 + 0.3

@@ -140,6 +140,36 @@ def test_latched_door_holds_a_50N_pull_and_swings_once_unlatched():
     assert np.rad2deg(w.truth.door().angle) > 5.0
 
 
+def test_a_latch_that_snaps_back_catches_the_leaf_where_it_stands():
+    """A lever let go while the leaf has given a few mm: the bolt catches the leaf there (the
+    strike's play), it does not pull it shut in one step; and a checkpoint keeps where."""
+    w = World(build_scene("workshop"), noise=SensorNoise.off())
+    hinge_dof = w.model.jnt_dofadr[w.model.joint(w.scene.door.hinge_joint).id]
+    lever_dof = w.model.jnt_dofadr[w.model.joint(w.scene.door.lever_joint).id]
+    w.data.qfrc_applied[lever_dof] = 2.0  # pressed past the release angle
+    w.step(0.5)
+    assert not w.truth.door().latch_engaged
+    # The leaf has given 0.3 deg (5 mm at the latch edge) and stands there.
+    w.data.qpos[w.model.jnt_qposadr[w.model.joint(w.scene.door.hinge_joint).id]] = np.deg2rad(0.3)
+    w.data.qvel[hinge_dof] = 0.0
+    w.data.qfrc_applied[lever_dof] = 0.0  # let go of the lever: it springs back up
+    angle = w.truth.door().angle
+    saved = None
+    for _ in range(200):
+        w.step(0.005)
+        if saved is None and w.truth.door().latch_engaged:
+            saved = w.save_state()
+        # What the hinge's constraint does to the leaf stays a catch, not a slam.
+        assert abs(w.data.qfrc_constraint[hinge_dof]) < 20.0
+    assert w.truth.door().latch_engaged
+    assert np.rad2deg(w.truth.door().angle) == pytest.approx(np.rad2deg(angle), abs=0.2)
+    caught = w.model.eq_data[w.model.equality(w.scene.door.latch_equality).id, 0]
+    w.reset()
+    assert w.model.eq_data[w.model.equality(w.scene.door.latch_equality).id, 0] == 0.0
+    w.restore_state(saved)
+    assert w.model.eq_data[w.model.equality(w.scene.door.latch_equality).id, 0] == caught > 0.0
+
+
 @pytest.mark.parametrize(
     "field,value", [("width", 1.5), ("height", 1.0), ("hinge", "up"), ("opens", "slide"), ("handle_height", 2.0)]
 )

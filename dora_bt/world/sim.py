@@ -137,6 +137,7 @@ class WorldState:
     gripper_range: np.ndarray
     last_frame: object = None
     faults: InjectorState | None = None
+    latch_angles: np.ndarray | None = None
 
     @property
     def time(self) -> float:
@@ -227,6 +228,7 @@ class World:
         for door in self.scene.doors:
             eq = self.model.equality(door.latch_equality).id
             self.data.eq_active[eq] = door.spec.latch
+            self.model.eq_data[eq, 0] = 0.0
         self.ik.set_posture(self._q_for_ik())
         self._ft_bias = np.zeros(6)
         if self.noise.ft:
@@ -260,7 +262,8 @@ class World:
     def save_state(self) -> "WorldState":
         """The whole world at this instant: the physics (MuJoCo's ``mj_getState``, its full
         integration state), the robot's controllers, the IK's posture targets, the sensors'
-        noise generator, and the model fields the robot writes (the gripper's force range)."""
+        noise generator, and the model fields the robot and the world write (the gripper's
+        force range, the angle each latch caught its leaf at)."""
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
         physics = np.empty(mujoco.mj_stateSize(self.model, spec))
         mujoco.mj_getState(self.model, self.data, physics, spec)
@@ -275,6 +278,7 @@ class World:
             gripper_range=self.model.actuator_forcerange[self._gripper_act].copy(),
             last_frame=self.robot.last_frame,
             faults=self.injector.save(),
+            latch_angles=self.model.eq_data[:, 0].copy(),
         )
 
     def restore_state(self, state: "WorldState") -> None:
@@ -288,6 +292,8 @@ class World:
         self.ik.set_state(state.ik)
         self.rng.bit_generator.state = copy.deepcopy(state.rng)
         self.model.actuator_forcerange[self._gripper_act] = state.gripper_range
+        if state.latch_angles is not None:
+            self.model.eq_data[:, 0] = state.latch_angles
         self.robot.last_frame = state.last_frame
         self.truth._cache = None
         if state.faults is not None:
@@ -380,8 +386,12 @@ class World:
         for eq, lever, hinge, release in self._latches:
             if qpos[lever] >= release and not locked:
                 self.data.eq_active[eq] = 0
-            elif qpos[hinge] < _LATCH_ANGLE:
-                self.data.eq_active[eq] = 1  # the latch bolt snaps back into the strike
+            elif qpos[hinge] < _LATCH_ANGLE and not self.data.eq_active[eq]:
+                # The latch bolt snaps back into the strike and catches the leaf where it
+                # stands (within the strike's play). Holding it at 0 instead pulled a leaf
+                # that had given a few mm back in one step: 220 N on the wrist.
+                self.model.eq_data[eq, 0] = max(float(qpos[hinge]), 0.0)
+                self.data.eq_active[eq] = 1
 
     # -- commands (through SimRobot) ----------------------------------------------
     def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False) -> None:

@@ -168,6 +168,7 @@ def test_a_campaign_commits_a_row_per_episode_and_prints_one_object(small):
     assert sorted(store) == list(range(20)) and summary["finished"] == summary["episodes"] == 20
     statuses = [r["status"] for r in store.values()]
     assert summary["succeeded"] == statuses.count("SUCCESS") > 0
+    assert summary["succeeded_not_opened"] == sum(r["status"] == "SUCCESS" and not r["door_opened"] for r in store.values())
     assert set(statuses) - {"SUCCESS"}, "the fixture should give some failures too"
     assert summary["crashed"] == summary["hung"] == 0 and summary["backend"] == "local" and summary["workers"] == 2
     assert summary["by_fault"] == {"none": {"episodes": 20, "succeeded": summary["succeeded"]}}

@@ -112,6 +112,10 @@ def summarize(rows: list[dict], spec, sessions: list[dict], backend: str, worker
         "realtime_factor": sim / wall if wall > 0 else None,  # simulated s per s of the missions' tick loops
         "peak_force_max_n": max(peaks) if peaks else None,
         "force_excesses": len(excess),  # episodes whose peak force passed 1.1 x force_limit
+        # SUCCESS episodes whose door did not open to 90 deg by the simulator's truth (the tree
+        # believed it open): for a door-opening tree, failures its status does not show.
+        "succeeded_not_opened": sum(r["status"] == SUCCESS and r["door_opened"] is not None and not r["door_opened"]
+                                    for r in rows),
         "start_redraws": sum(r["start_redraws"] or 0 for r in rows),
     }
 
@@ -333,6 +337,8 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
               ("peak_force_max_n", "largest peak force (N)", _f(s["peak_force_max_n"], 1)),
               ("force_excesses", f"episodes with a peak force above {1.1 * spec.force_limit:g} N (1.1 x limit)",
                s["force_excesses"]),
+              ("succeeded_not_opened", "SUCCESS, but the door not opened to 90 deg (the simulator's truth)",
+               s["succeeded_not_opened"]),
               ("start_redraws", "starts drawn again (inside an obstacle)", s["start_redraws"])]
     body += [f'<tr><th>{_e(label)}</th><td class="n" id="{key}">{_e(value)}</td></tr>' for key, label, value in fields]
     body.append("</table>")

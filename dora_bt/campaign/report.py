@@ -139,7 +139,8 @@ def _text(img, text, org, scale=0.42, color=INK, thickness=1, anchor="left"):
 
 def rate_chart(title: str, groups: list[tuple[str, int, int]], xlabel: str = "") -> np.ndarray:
     """Success rate per group (label, successes, episodes) as bars with Wilson whiskers; the
-    episode count above each bar."""
+    episode count above each bar. Where every interval lies above 50 %, the axis starts at the
+    10 % step below the lowest (the title says so): at 97 % the bins' differences show."""
     n_groups = max(len(groups), 1)
     left, right, top, bottom = 60, 20, 44, 64
     area = 510  # px of bars: two charts side by side on the page
@@ -153,9 +154,17 @@ def rate_chart(title: str, groups: list[tuple[str, int, int]], xlabel: str = "")
     height = 330
     img = np.full((height, width, 3), 255, np.uint8)
     plot_h = height - top - bottom
-    _text(img, title, (left, 24), 0.55, thickness=1)
-    for pct in range(0, 101, 25):
-        y = top + plot_h - int(plot_h * pct / 100)
+    lows = [wilson(k, n)[0] for _, k, n in groups if n]
+    floor = math.floor(min(lows) * 10) / 10 if lows else 0.0
+    floor = floor if floor >= 0.5 else 0.0
+    step = 25 if floor == 0.0 else 10 if floor <= 0.7 else 5
+
+    def to_y(v: float) -> int:
+        return top + plot_h - int(round(plot_h * (max(v, floor) - floor) / (1.0 - floor)))
+
+    _text(img, title + (f" (axis from {100 * floor:.0f}%)" if floor else ""), (left, 24), 0.55, thickness=1)
+    for pct in range(int(round(100 * floor)), 101, step):
+        y = to_y(pct / 100)
         cv2.line(img, (left, y), (width - right, y), GRID, 1)
         _text(img, f"{pct}%", (left - 6, y + 4), 0.38, anchor="right")
     for i, (label, k, n) in enumerate(groups):
@@ -164,10 +173,10 @@ def rate_chart(title: str, groups: list[tuple[str, int, int]], xlabel: str = "")
         cx = (x0 + x1) // 2
         if n:
             rate = k / n
-            y = top + plot_h - int(round(plot_h * rate))
+            y = to_y(rate)
             cv2.rectangle(img, (x0, y), (x1, top + plot_h), BAR if rate >= 0.5 else BAD, -1)
             lo, hi = wilson(k, n)
-            ylo, yhi = (top + plot_h - int(round(plot_h * v)) for v in (lo, hi))
+            ylo, yhi = (to_y(v) for v in (lo, hi))
             cv2.line(img, (cx, ylo), (cx, yhi), WHISKER, 1, cv2.LINE_AA)
             cv2.line(img, (cx - 5, ylo), (cx + 5, ylo), WHISKER, 1)
             cv2.line(img, (cx - 5, yhi), (cx + 5, yhi), WHISKER, 1)

@@ -73,3 +73,22 @@ def test_the_default_tree_opens_a_door_ajar_the_rest_of_the_way(angle, opens):
     assert out["status"] == "SUCCESS", out["reason"]
     assert out["max_door_angle_deg"] >= 90.0
     assert (out["peak_force_n"] or 0.0) <= 88.0
+
+
+def test_a_closed_leaf_seen_through_turned_odometry_is_not_ajar(dora_world):
+    """Wheel slip turns the robot's frame: a closed leaf then looks turned from the map's
+    wall too, but not about a hinge in it. measure_ajar leaves its side unknown."""
+    import dataclasses
+
+    world, ajar = _measure(dora_world, DoorSpec(), 47, Start(distance=3.0, lateral=-0.4))
+    door = ajar.door
+    yaw = math.radians(6.0)
+    c, s = math.cos(yaw), math.sin(yaw)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    o = door.camera_position
+    turn = lambda p: o + R @ (np.asarray(p) - o)  # noqa: E731  (about the camera, as odometry drifts)
+    drifted = dataclasses.replace(door, center=turn(door.center), normal=R @ door.normal,
+                                  edges=np.array([turn(e) for e in door.edges]), hinge_point=turn(door.hinge_point))
+    seen = measure_ajar(drifted, world.robot.static_map())
+    assert seen.angle_deg == pytest.approx(6.0, abs=3.0)  # a closed leaf reads 0-2 deg from its wall
+    assert seen.opens is None  # its hinge or its free edge stays off / on the wall: no side

@@ -236,7 +236,10 @@ class DetectHandle(_FrameCollector):
     }
 
     AJAR_DEG = AJAR_DEG  # a leaf turned more than this from its wall is open, not closed
-    AJAR_MAX_DEG = 75.0  # an open leaf turned further than this is not grasped at its handle
+    # An open leaf turned further than this is not grasped at its handle. A push door's leaf
+    # beyond 40 deg is seen from the doorway too obliquely: 4 of 11 grasped in the ajar
+    # campaign (every one of 13 below 40 deg opened).
+    AJAR_MAX_DEG = {"pull": 75.0, "push": 40.0}
     GRASP_FROM_END = 0.03  # m, the grasp's distance from the bar's free end (at least its middle)
 
     def initialise(self) -> None:
@@ -264,15 +267,17 @@ class DetectHandle(_FrameCollector):
             return Status.FAILURE
         initial_angle = 0.0
         ajar = measure_ajar(door, self.robot.static_map())
-        if ajar is not None and ajar.angle_deg > self.AJAR_DEG:
-            if ajar.opens is None:
-                self.feedback_message = (f"door ajar: its leaf is turned {ajar.angle_deg:.0f} deg from the wall, "
-                                         f"its free edge {ajar.free_edge_offset:+.2f} m off it: which way it opens is unclear")
-                self.event(self.feedback_message)
-                return Status.FAILURE
-            if ajar.angle_deg > self.AJAR_MAX_DEG:
-                self.feedback_message = (f"door ajar: its leaf stands {ajar.angle_deg:.0f} deg open, more than the "
-                                         f"{self.AJAR_MAX_DEG:.0f} deg this node opens from")
+        if ajar is not None and ajar.angle_deg > self.AJAR_DEG and ajar.opens is None:
+            # Turned from the map's wall, but not about a hinge in it (or by too little to
+            # tell which way): the robot's frame has turned (wheel slip), not the door.
+            # NavigateToHandle measures the face again on arrival.
+            self.event(f"leaf {ajar.angle_deg:.0f} deg from the map's wall, its hinge {ajar.hinge_offset:+.2f} m and "
+                       f"its free edge {ajar.free_edge_offset:+.2f} m off it: taken for odometry drift, not a door ajar")
+        elif ajar is not None and ajar.angle_deg > self.AJAR_DEG:
+            most = self.AJAR_MAX_DEG[ajar.opens]
+            if ajar.angle_deg > most:
+                self.feedback_message = (f"door ajar: its leaf stands {ajar.angle_deg:.0f} deg open ({ajar.opens}), more than "
+                                         f"the {most:.0f} deg a {ajar.opens} door is opened from")
                 self.event(self.feedback_message)
                 return Status.FAILURE
             door, initial_angle = ajar.door, float(np.radians(ajar.angle_deg))

@@ -69,7 +69,11 @@ class Ajar:
     and ``door``: the estimate with its opening side, normal, hinge point and hinge side
     taken from that (unchanged where the side is unknown). ``doorway_center`` and
     ``wall_normal``: where the leaf's centre would be closed, and the wall's normal
-    towards the viewer (to stand in front of the doorway rather than the leaf)."""
+    towards the viewer (to stand in front of the doorway rather than the leaf).
+    ``hinge_offset``: the hinge edge's distance from the wall's centre line (m, > 0 on the
+    viewer's side). A leaf turned about its hinge keeps that within the wall; a leaf that
+    only looks turned because the robot's odometry has turned (wheel slip) is off the map's
+    wall at both edges, and its side stays None."""
 
     angle_deg: float
     opens: str | None
@@ -77,14 +81,16 @@ class Ajar:
     door: DoorEstimate
     doorway_center: np.ndarray
     wall_normal: np.ndarray
+    hinge_offset: float = 0.0
 
 
-def measure_ajar(door: DoorEstimate, grid, side_margin: float = 0.08,
+def measure_ajar(door: DoorEstimate, grid, side_margin: float = 0.08, hinge_margin: float = 0.15,
                  thickness: float = EstimatorConfig.thickness_prior) -> Ajar | None:
     """How far ``door`` (measured with its handle, so that its hinge edge is known) stands
     open from the wall the map ``grid`` shows at its hinge; None where the map shows no
     wall there or the hinge edge is unknown. The free edge must stand ``side_margin`` m
-    off the wall's centre line (beyond half a wall's thickness) for the side to count.
+    off the wall's centre line (beyond half a wall's thickness), and the hinge edge within
+    ``hinge_margin`` m of it, for the side to count.
     ``thickness``: the leaf's, between its faces (a push door's hinge point lies on the far
     one)."""
     if door.hinge_index is None or not np.all(np.isfinite(door.camera_position)):
@@ -98,12 +104,15 @@ def measure_ajar(door: DoorEstimate, grid, side_margin: float = 0.08,
     if float((door.camera_position[:2] - wall.point) @ m) < 0:
         m = -m  # towards the viewer
     offset = float((free[:2] - wall.point) @ m)
+    hinge_offset = float((hinge[:2] - wall.point) @ m)
     opens = "pull" if offset > side_margin else "push" if offset < -side_margin else None
+    if abs(hinge_offset) > hinge_margin:
+        opens = None  # not turned about a hinge in this wall: the robot's frame, not the door
     along = wall.direction if float((free[:2] - hinge[:2]) @ wall.direction) > 0 else -wall.direction
     doorway = np.array([*(hinge[:2] + along * door.width / 2), door.center[2]])
     normal = np.array([m[0], m[1], 0.0])
     if opens is None:
-        return Ajar(angle, None, offset, door, doorway, normal)
+        return Ajar(angle, None, offset, door, doorway, normal, hinge_offset)
     n_view = door.normal_to_viewer
     n_open = n_view if opens == "pull" else -n_view
     fixed = door
@@ -115,4 +124,4 @@ def measure_ajar(door: DoorEstimate, grid, side_margin: float = 0.08,
         side = "left" if float((hp - door.center) @ np.cross(n_open, Z_UP)) > 0 else "right"
         fixed = dataclasses.replace(door, normal=n_open, opens_towards_viewer=opens == "pull", hinge_point=hp,
                                     hinge_side=side)
-    return Ajar(angle, opens, offset, fixed, doorway, normal)
+    return Ajar(angle, opens, offset, fixed, doorway, normal, hinge_offset)

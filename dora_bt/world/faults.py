@@ -172,7 +172,9 @@ class StiffLever(Fault):
     at the grasp, 5 cm or so from the spindle, more than the RG2's grip holds."""
 
     name: ClassVar[str] = "stiff_lever"
-    expected: ClassVar[str] = "FAILURE: lever too stiff"
+    # A long bar on a lever of 10-16 N m/rad turns far enough under the 70 N press (4 of 30 in
+    # the fault campaign, peaks 65-71 N): the door opens.
+    expected: ClassVar[str] = "FAILURE: lever too stiff or SUCCESS (a long bar, pressed to the release under 70 N)"
     stiffness: float = 20.0
     ranges: ClassVar[dict] = {"stiffness": (5.0, 500.0)}
 

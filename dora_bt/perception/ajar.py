@@ -64,7 +64,8 @@ def leaf_turn_deg(door: DoorEstimate, wall: WallLine) -> float:
 class Ajar:
     """A leaf measured turned out of its wall: ``angle_deg`` (its opening, 0 = closed),
     ``opens`` ('pull': its free edge stands on the viewer's side of the wall, 'push':
-    beyond it; None where the edge is too near the wall to tell), ``free_edge_offset``
+    beyond it; None where the edge is too near the wall to tell, or the hinge edge too far
+    from it), ``free_edge_offset``
     (m, the free edge's distance from the wall's centre line, > 0 on the viewer's side)
     and ``door``: the estimate with its opening side, normal, hinge point and hinge side
     taken from that (unchanged where the side is unknown). ``doorway_center`` and

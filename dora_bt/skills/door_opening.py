@@ -250,17 +250,16 @@ def standoff_base_pose(target: DoorTarget, distance: float | None = None, latera
     * push: 0.85 m, base centred in the doorway (leaving the opened leaf and its
       lever room), facing straight through, so that it can follow into the doorway.
     """
+    radius = float(np.linalg.norm((target.p_handle_world - target.p_hinge_world)[:2]))
     ajar = target.initial_angle
     if ajar > 0.0 and target.opens == "push":
         # A push door left ajar stands beyond its wall: the base parks as for the closed
         # door (centred in the doorway, facing through), nearer by as much as the handle
         # went beyond the wall, but no nearer to the wall's face than 0.62 m.
-        radius = float(np.linalg.norm((target.p_handle_world - target.p_hinge_world)[:2]))
         target = target.closed()
         distance = distance if distance is not None else max(0.85 - radius * math.sin(ajar), 0.62)
     n = target.n_robot_world
     latch = target.latch_dir_world
-    radius = float(np.linalg.norm((target.p_handle_world - target.p_hinge_world)[:2]))
     if target.opens == "pull":
         d, lat, tu = 0.94, -0.12, math.radians(45.0)
     else:

@@ -117,7 +117,8 @@ class GeometricDoorDetector:
         p, z = cloud.p_world, cloud.z
         keep = (cloud.frac > 0.6) & (z < self.max_range) & (p[:, 2] > self.floor_z + 0.15) & (p[:, 2] < self.floor_z + 2.7)
         p, z = p[keep], z[keep]
-        p_all, z_all = p, z
+        p_all = p
+        tol_all = 3.0 * depth_sigma(z, self.depth_sigma_k) / BLOCK + 0.02
         cam = frame.T_world_camera[:3, 3]
         rng = np.random.default_rng(self.seed)
         out = []
@@ -134,7 +135,6 @@ class GeometricDoorDetector:
                 # A plane found after a wall (a leaf left ajar, turned from it) spans all the
                 # blocks on it, also those the wall's band took: its hinge side lies within
                 # that band, and without it the leaf was cut to half its width.
-                tol_all = 3.0 * depth_sigma(z_all, self.depth_sigma_k) / BLOCK + 0.02
                 on = np.abs((p_all - c) @ pf.normal) < tol_all
                 out.append((pf, pf.to_plane(p_all[on])))
             else:

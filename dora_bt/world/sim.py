@@ -135,9 +135,9 @@ class WorldState:
     ik: tuple
     rng: dict
     gripper_range: np.ndarray
+    latch_angles: np.ndarray
     last_frame: object = None
     faults: InjectorState | None = None
-    latch_angles: np.ndarray | None = None
 
     @property
     def time(self) -> float:
@@ -292,8 +292,7 @@ class World:
         self.ik.set_state(state.ik)
         self.rng.bit_generator.state = copy.deepcopy(state.rng)
         self.model.actuator_forcerange[self._gripper_act] = state.gripper_range
-        if state.latch_angles is not None:
-            self.model.eq_data[:, 0] = state.latch_angles
+        self.model.eq_data[:, 0] = state.latch_angles
         self.robot.last_frame = state.last_frame
         self.truth._cache = None
         if state.faults is not None:

@@ -246,3 +246,20 @@ def test_adaptive_open_validates_its_inputs():
     with pytest.raises(Exception):
         DoorTarget(t.p_handle_world, t.lever_dir_world, t.n_open_world, t.p_hinge_world, "slide")
     assert AdaptiveOpen(t, config=AdaptiveConfig(force_feedback=False)).config.force_feedback is False
+
+
+@pytest.mark.parametrize("opens", ["pull", "push"])
+@pytest.mark.parametrize("offset_frac", [0.5, -0.5])
+def test_the_law_opens_from_a_50_percent_hinge_offset_within_the_targets(opens, offset_frac):
+    """Issue 10's law to +-50 %: with force feedback, 90 deg within 15 s, |F| <= 40 N and
+    the median F_r within 1 N of the desired 2 N (``bench hinge-offset``'s own case; real
+    physics, sensor noise on). A radius half the true one (+50 %) tripped 83 N on a push
+    door with the chord term's earlier prior (0.02 m) and chords (0.03 m)."""
+    from dora_bt.bench.hinge_offset import TARGETS, run_case
+
+    case = run_case(opens, offset_frac, True)
+    assert case["success"], (case["fault"], case["message"])
+    assert case["time_to_90_s"] <= TARGETS["time_to_90_s"]
+    assert case["peak_force_n"] <= TARGETS["peak_force_n"]
+    assert abs(case["median_radial_force_n"] - case["desired_radial_force_n"]) <= TARGETS["median_radial_band_n"]
+    assert case["final_hinge_error_m"] < 0.25 * case["initial_hinge_error_m"]

@@ -5,7 +5,7 @@ door (no perception here) and the whole skill sequence runs (approach, grasp,
 unlatch, adaptive open, release). Only the hinge estimate handed to the opening law
 is wrong: moved along the door plane (towards the handle for ``offset_frac > 0``, a
 radius too small) by ``offset_frac`` of the true handle-to-hinge radius (0.77 m):
-+-2, 4, ... 30 % (``--quick``: +-10, 30 %), each with and without force feedback in
++-2, 4, ... 50 % (``--quick``: +-10, 30, 50 %), each with and without force feedback in
 ``v_ref`` (:class:`dora_bt.control.AdaptiveConfig` ``force_feedback``; the hinge
 estimate still adapts, as in the thesis), for a pull and a push door. Sensor noise
 on (F/T noise and bias).
@@ -40,11 +40,13 @@ from ..world import DoorSpec, World, build_scene
 
 DOOR_WIDTH = 0.9  # m
 FORCE_LIMIT = 80.0  # N
-TARGETS = {"time_to_90_s": 20.0, "peak_force_n": 60.0, "median_radial_band_n": 3.0, "grasp_slip_m": 0.005}
+# What every case *with* force feedback must reach (issue 10: the law to +-50 %): the
+# door at 90 deg within 15 s, |F| <= 40 N, the median F_r within 1 N of the desired 2 N.
+TARGETS = {"time_to_90_s": 15.0, "peak_force_n": 40.0, "median_radial_band_n": 1.0, "grasp_slip_m": 0.005}
 
 
 def offsets(quick: bool) -> list[float]:
-    mags = [0.10, 0.30] if quick else [round(0.02 * k, 2) for k in range(1, 16)]
+    mags = [0.10, 0.30, 0.50] if quick else [round(0.02 * k, 2) for k in range(1, 26)]
     return [s * m for m in mags for s in (1.0, -1.0)]
 
 
@@ -191,6 +193,14 @@ def _draw(cases: list[dict], path: Path) -> None:
             path.write_bytes(png.tobytes())
 
 
+def _meets(sel: list[dict], s: dict) -> bool:
+    """Every case succeeded and the worst figures are within :data:`TARGETS`."""
+    return bool(sel) and all(c["success"] for c in sel) \
+        and s["max_time_to_90_s"] <= TARGETS["time_to_90_s"] and s["max_peak_force_n"] <= TARGETS["peak_force_n"] \
+        and s["max_abs_median_radial_error_n"] <= TARGETS["median_radial_band_n"] \
+        and s["max_grasp_slip_m"] <= TARGETS["grasp_slip_m"]
+
+
 def _fmt(x, spec: str, none: str = "-") -> str:
     return none if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
 
@@ -235,6 +245,7 @@ def run(args) -> int:
                     (c["final_hinge_error_m"] / c["initial_hinge_error_m"] for c in ok), default=None),
                 "max_grasp_slip_m": max((c["grasp_slip_m"] for c in ok), default=None),
             }
+            summary[key]["meets_targets"] = _meets(sel, summary[key]) if ff else None
     if getattr(args, "json", False):
         slim = [{k: v for k, v in c.items() if k not in ("hand_path_xy_m",)} for c in cases]
         print(json.dumps({"bench": "hinge-offset", "door_width_m": DOOR_WIDTH, "force_limit_n": FORCE_LIMIT,
@@ -257,7 +268,11 @@ def run(args) -> int:
               f"max peak {_fmt(s['max_peak_force_n'], '.1f')} N  "
               f"max |medFr - 2| {_fmt(s['max_abs_median_radial_error_n'], '.1f')} N  "
               f"max final/initial hinge error {_fmt(s['max_final_over_initial_hinge_error'], '.2f')}  "
-              f"max slip {_fmt((s['max_grasp_slip_m'] or float('nan')) * 1e3, '.1f')} mm")
+              f"max slip {_fmt((s['max_grasp_slip_m'] or float('nan')) * 1e3, '.1f')} mm"
+              + ("" if s["meets_targets"] is None else f"  targets {'met' if s['meets_targets'] else 'NOT met'}"))
+    print(f"targets with force feedback: every case to 90 deg within {TARGETS['time_to_90_s']:.0f} s, "
+          f"peak <= {TARGETS['peak_force_n']:.0f} N, median F_r within {TARGETS['median_radial_band_n']:.0f} N "
+          f"of the desired, slip <= {TARGETS['grasp_slip_m'] * 1e3:.0f} mm")
     print(f"wrote {out / 'hinge_offset.csv'} and {out / 'hinge_offset_paths.png'} "
           f"({wall:.0f} s wall, {workers} workers)")
     return 0

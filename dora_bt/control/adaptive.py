@@ -99,8 +99,8 @@ class AdaptiveConfig:
     force_feedback: bool = True  # False: v_ref = v_des t_hat only (thesis 4.2.1)
     filter_cutoff_hz: float = 5.0
     tare_samples: int = 10  # held still at the start; 0.1 s at 100 Hz
-    chord_length: float = 0.03  # hand travel per chord-term update
-    prior_weight: float = 0.02  # perception estimate's weight, m of chord
+    chord_length: float = 0.015  # hand travel per chord-term update
+    prior_weight: float = 0.005  # perception estimate's weight, m of chord
     kinematic_update: bool = True  # chord term on/off
     min_radius: float = 0.1  # hinge estimate closer to the hand than this: ControlError
 

@@ -195,6 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--out", default="bench-out", help="folder for CSV/PNG outputs")
     b.add_argument("--quick", action="store_true", help="a smaller grid (for a first look)")
+    b.add_argument("--object", choices=["door", "lid"], default=None,
+                   help="hinge-offset: the 0.9 m door (default) or the thesis's box lid (its Table 3 grid)")
     b.add_argument("--seeds", type=int, default=20, help="doors: number of random seeds")
     b.add_argument("--first-seed", type=int, default=0, help="doors: the first seed")
     b.add_argument("--runs", type=int, default=None, help="recording: missions with and without a recording (default 5)")

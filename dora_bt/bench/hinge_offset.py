@@ -25,6 +25,7 @@ the true arc, thesis Fig. 21) into ``--out``; ``--json`` prints one JSON object.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -34,9 +35,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control import AdaptiveConfig
-from ..skills import DoorTarget, open_door_sequence, standoff_base_pose
+from ..control import AdaptiveConfig, scaled_to_radius
+from ..errors import InvalidSpec
+from ..skills import DoorTarget, Unlatch, door_opening_skills, run_sequence, standoff_base_pose
 from ..world import DoorSpec, World, build_scene
+from ..world.door import LID_HANDLE_LENGTH
 
 DOOR_WIDTH = 0.9  # m
 FORCE_LIMIT = 80.0  # N
@@ -50,27 +53,74 @@ def offsets(quick: bool) -> list[float]:
     return [s * m for m in mags for s in (1.0, -1.0)]
 
 
-def run_case(opens: str, offset_frac: float, force_feedback: bool, seed: int = 0) -> dict:
-    """One opening; returns the figures of the module docstring plus the hand path."""
-    scene = build_scene("workshop", door=DoorSpec(opens=opens, hinge="left", width=DOOR_WIDTH))
-    world = World(scene, seed=seed)
-    d = world.truth.door()
+# The thesis's Table 3 (4.2.2) on its box lid: the initial hinge estimate moved by
+# +-0.006 .. 0.030 m, with (Table 4) and without (Table 5) force feedback in v_ref.
+THESIS_TABLE3 = {
+    True: {0.006: True, -0.006: True, 0.012: True, -0.012: True, 0.018: True, -0.018: False, 0.024: True,
+           -0.024: True, 0.030: False, -0.030: False},
+    False: {0.006: False, -0.006: False, 0.012: True, -0.012: False, 0.018: False, -0.018: False, 0.024: True,
+            -0.024: True, 0.030: False, -0.030: True},
+}
+# The lid's law: the door's gains scaled to the lid's radius (scaled_to_radius), and a
+# loop gain a quarter of the door's. The arm alone (the base stays put by the table)
+# holding a short, stiff lid closes a stiffer radial loop than arm and base on a door:
+# at alpha 0.002 F_r swung +-30 N and the peaks reached 38-78 N on this grid; at 0.0005
+# they stay at 22-30 N.
+LID_ALPHA = 0.0005
+
+
+def lid_offsets(quick: bool) -> list[float]:
+    """The thesis's grid (m): +-0.006 .. 0.030 (``--quick``: +-0.006, 0.030)."""
+    mags = [0.006, 0.030] if quick else [round(0.006 * k, 3) for k in range(1, 6)]
+    return [s * m for m in mags for s in (1.0, -1.0)]
+
+
+def run_case(opens: str, offset_frac: float, force_feedback: bool, seed: int = 0, obj: str = "door",
+             offset_m: float | None = None) -> dict:
+    """One opening; returns the figures of the module docstring plus the hand path.
+    ``offset_m`` (m), where given, sets the offset instead of ``offset_frac``.
+
+    ``obj="lid"``: the ``door-opening`` scene's box lid (a pull "door", no latch):
+    no unlatch step, the base parked as for a pull door and left there (``base="fixed"``,
+    the arm alone opens it), the law scaled to the lid (``LID_ALPHA``)."""
+    if obj == "door":
+        scene = build_scene("workshop", door=DoorSpec(opens=opens, hinge="left", width=DOOR_WIDTH))
+        world = World(scene, seed=seed)
+        truth = world.truth.door
+        handle_length = scene.door.spec.handle_length
+    elif obj == "lid":
+        opens = "pull"
+        world = World(build_scene("door-opening"), seed=seed)
+        truth = world.truth.lid
+        handle_length = LID_HANDLE_LENGTH
+    else:
+        raise InvalidSpec("bench hinge-offset", "object", obj, "'door' or 'lid'")
+    d = truth()
     along = d.handle_point - d.hinge_point
     along[2] = 0.0
     radius = float(np.linalg.norm(along))
-    handle_length = scene.door.spec.handle_length
+    if offset_m is not None:
+        offset_frac = offset_m / radius
     true = DoorTarget(d.handle_point, d.lever_direction, d.normal, d.hinge_point, opens, handle_length)
-    p_hinge0 = d.hinge_point + along / radius * offset_frac * radius
+    # Along hinge -> handle (the door's bar stands 6 cm off a 0.77 m radius), on the lid
+    # along its face, as the thesis moved its dummy (Fig. 22): its bar stands 3.5 cm
+    # off a 0.12 m lid.
+    shift = along / radius if obj == "door" else _in_plane(along, d.normal)
+    p_hinge0 = d.hinge_point + shift * offset_frac * radius
     est = DoorTarget(d.handle_point, d.lever_direction, d.normal, p_hinge0, opens, handle_length)
     world.reset(base_pose=standoff_base_pose(true))
     robot = world.robot
     cfg = AdaptiveConfig(force_feedback=force_feedback)
+    kwargs = {}
+    if obj == "lid":
+        cfg = dataclasses.replace(scaled_to_radius(cfg, radius), alpha=LID_ALPHA)
+        kwargs = {"base": "fixed", "unlatch": False}
     log = {"t": [], "angle": [], "slip": [], "hand": []}
 
     def on_poll(skill, result):
         if skill.name != "adaptive_open" or skill.t_pull_start is None:
             return
-        door = world.truth.door()
+        door = truth()
         p = robot.hand_pose()[:3, 3]
         log["t"].append(robot.time - skill.t_pull_start)
         log["angle"].append(door.angle)
@@ -78,7 +128,7 @@ def run_case(opens: str, offset_frac: float, force_feedback: bool, seed: int = 0
         log["hand"].append(p[:2].copy())
 
     t0 = time.perf_counter()
-    seq = open_door_sequence(robot, est, config=cfg, force_limit=FORCE_LIMIT, on_poll=on_poll)
+    seq = _sequence(robot, est, cfg, on_poll, **kwargs)
     wall = time.perf_counter() - t0
     opener = seq.skill("adaptive_open")
     tr = opener.trace.arrays()
@@ -102,8 +152,10 @@ def run_case(opens: str, offset_frac: float, force_feedback: bool, seed: int = 0
     success = bool(len(reached) and kept and opener.fault_kind is None)
     steps = [f"{name}:{r.status}" for name, r in seq.steps]
     return {
+        "object": obj,
         "opens": opens,
         "offset_frac": float(offset_frac),
+        "offset_m": float(offset_frac * radius),
         "force_feedback": bool(force_feedback),
         "success": success,
         "max_door_angle_deg": float(np.degrees(angle.max())) if len(angle) else 0.0,
@@ -124,6 +176,18 @@ def run_case(opens: str, offset_frac: float, force_feedback: bool, seed: int = 0
         "true_hinge_xy_m": d.hinge_point[:2].tolist(),
         "radius_m": radius,
     }
+
+
+def _in_plane(v: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    u = v - (v @ normal) * normal
+    return u / np.linalg.norm(u)
+
+
+def _sequence(robot, est, cfg, on_poll, unlatch: bool = True, **open_kwargs):
+    skills = door_opening_skills(est, config=cfg, force_limit=FORCE_LIMIT, **open_kwargs)
+    if not unlatch:  # nothing to unlatch: the lid has no latch and its bar no spindle
+        skills = [s for s in skills if not isinstance(s, Unlatch)]
+    return run_sequence(robot, skills, on_poll=on_poll)
 
 
 def _case(args):
@@ -175,14 +239,17 @@ def _draw(cases: list[dict], path: Path) -> None:
             hand = np.asarray(c["hand_path_xy_m"])
             if len(hand) > 1:
                 cv2.polylines(img, [np.array([px(p) for p in hand], np.int32)], False, colour, 2, cv2.LINE_AA)
-        text = [f"{opens} door, top view (x, y in m); grey: true arc 0-100 deg",
-                f"hand paths, hinge estimate moved {biggest * 100:.0f} % of the radius:"]
+        lid = sel[0]["object"] == "lid"
+        moved = f"{abs(sel[0]['offset_m']) * 1e3:.0f} mm" if lid else f"{biggest * 100:.0f} % of the radius"
+        text = [f"{'lid' if lid else opens + ' door'}, top view (x, y in m); grey: true arc 0-100 deg",
+                f"hand paths, hinge estimate moved {moved}:"]
         for i, line in enumerate(text):
             cv2.putText(img, line, (10, 18 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
         for i, ((ff, sign), colour) in enumerate(colours.items()):
             y = 58 + 16 * i
             cv2.line(img, (14, y - 4), (40, y - 4), colour, 2)
-            label = f"{'+' if sign > 0 else '-'}{biggest * 100:.0f} %, {'with' if ff else 'no'} force feedback"
+            amount = f"{abs(sel[0]['offset_m']) * 1e3:.0f} mm" if lid else f"{biggest * 100:.0f} %"
+            label = f"{'+' if sign > 0 else '-'}{amount}, {'with' if ff else 'no'} force feedback"
             cv2.putText(img, label, (46, y), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 1, cv2.LINE_AA)
         cv2.line(img, (pad, size - 18), (pad + int(0.2 * s), size - 18), (0, 0, 0), 2)
         cv2.putText(img, "0.2 m", (pad + int(0.2 * s) + 6, size - 13), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
@@ -207,9 +274,15 @@ def _fmt(x, spec: str, none: str = "-") -> str:
 
 def run(args) -> int:
     quick = bool(getattr(args, "quick", False))
+    obj = getattr(args, "object", None) or "door"
     out = Path(getattr(args, "out", "bench-out"))
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(opens, off, ff) for opens in ("pull", "push") for ff in (True, False) for off in offsets(quick)]
+    if obj == "lid":
+        jobs = [("pull", 0.0, ff, 0, "lid", off) for ff in (True, False) for off in lid_offsets(quick)]
+        groups = [("lid", "pull")]
+    else:
+        jobs = [(opens, off, ff) for opens in ("pull", "push") for ff in (True, False) for off in offsets(quick)]
+        groups = [("pull", "pull"), ("push", "push")]
     workers = max(1, min(len(jobs), os.cpu_count() or 1))
     t0 = time.perf_counter()
     if workers > 1:
@@ -218,10 +291,12 @@ def run(args) -> int:
     else:
         cases = [_case(j) for j in jobs]
     wall = time.perf_counter() - t0
+    for c in cases:
+        c["thesis_success"] = THESIS_TABLE3[c["force_feedback"]].get(round(c["offset_m"], 3)) if obj == "lid" else None
 
-    fields = ["opens", "offset_frac", "force_feedback", "success", "max_door_angle_deg", "time_to_90_s",
-              "peak_force_n", "median_radial_force_n", "initial_hinge_error_m", "final_hinge_error_m",
-              "grasp_slip_m", "grasp_kept", "fault"]
+    fields = ["object", "opens", "offset_frac", "offset_m", "force_feedback", "success", "max_door_angle_deg",
+              "time_to_90_s", "peak_force_n", "median_radial_force_n", "initial_hinge_error_m", "final_hinge_error_m",
+              "grasp_slip_m", "grasp_kept", "fault", "thesis_success"]
     with open(out / "hinge_offset.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fields)
         w.writeheader()
@@ -230,11 +305,11 @@ def run(args) -> int:
     _draw(cases, out / "hinge_offset_paths.png")
 
     summary = {}
-    for opens in ("pull", "push"):
+    for name, opens in groups:
         for ff in (True, False):
             sel = [c for c in cases if c["opens"] == opens and c["force_feedback"] == ff]
             ok = [c for c in sel if c["success"]]
-            key = f"{opens}_{'feedback' if ff else 'no_feedback'}"
+            key = f"{name}_{'feedback' if ff else 'no_feedback'}"
             summary[key] = {
                 "success": f"{len(ok)}/{len(sel)}",
                 "max_time_to_90_s": max((c["time_to_90_s"] for c in ok), default=None),
@@ -246,25 +321,38 @@ def run(args) -> int:
                 "max_grasp_slip_m": max((c["grasp_slip_m"] for c in ok), default=None),
             }
             summary[key]["meets_targets"] = _meets(sel, summary[key]) if ff else None
+            if obj == "lid":
+                thesis = [c["thesis_success"] for c in sel if c["thesis_success"] is not None]
+                summary[key]["thesis_success"] = f"{sum(thesis)}/{len(thesis)}"
     if getattr(args, "json", False):
         slim = [{k: v for k, v in c.items() if k not in ("hand_path_xy_m",)} for c in cases]
-        print(json.dumps({"bench": "hinge-offset", "door_width_m": DOOR_WIDTH, "force_limit_n": FORCE_LIMIT,
-                          "targets": TARGETS, "wall_s": wall, "summary": summary, "cases": slim,
-                          "csv": str(out / "hinge_offset.csv"), "png": str(out / "hinge_offset_paths.png")}))
+        print(json.dumps({"bench": "hinge-offset", "object": obj, "door_width_m": DOOR_WIDTH if obj == "door" else None,
+                          "force_limit_n": FORCE_LIMIT, "targets": TARGETS, "wall_s": wall, "summary": summary,
+                          "cases": slim, "csv": str(out / "hinge_offset.csv"),
+                          "png": str(out / "hinge_offset_paths.png")}))
         return 0
-    print(f"hinge-offset: {DOOR_WIDTH} m latched lever door, hinge estimate moved along the door "
-          f"by offset x radius ({cases[0]['radius_m']:.2f} m); force limit {FORCE_LIMIT:.0f} N")
-    head = (f"{'door':5} {'offset_%':>8} {'fb':>3} {'ok':>3} {'max_deg':>7} {'t90_s':>6} {'peak_N':>6} "
-            f"{'medFr_N':>7} {'herr0_mm':>8} {'herr_mm':>7} {'slip_mm':>7}  fault")
+    if obj == "lid":
+        print(f"hinge-offset: the thesis's box lid (0.15 m, no latch; handle {cases[0]['radius_m']:.3f} m from the "
+              f"hinge), hinge estimate moved along the lid by the offset; force limit {FORCE_LIMIT:.0f} N; "
+              f"thesis: Table 3 (CoppeliaSim)")
+    else:
+        print(f"hinge-offset: {DOOR_WIDTH} m latched lever door, hinge estimate moved along the door "
+              f"by offset x radius ({cases[0]['radius_m']:.2f} m); force limit {FORCE_LIMIT:.0f} N")
+    head = (f"{'door':5} {'offset_%':>8} {'off_mm':>6} {'fb':>3} {'ok':>3} {'max_deg':>7} {'t90_s':>6} {'peak_N':>6} "
+            f"{'medFr_N':>7} {'herr0_mm':>8} {'herr_mm':>7} {'slip_mm':>7}" + ("  thesis" if obj == "lid" else "")
+            + "  fault")
     print(head)
     for c in cases:
-        print(f"{c['opens']:5} {c['offset_frac'] * 100:+8.0f} {'y' if c['force_feedback'] else 'n':>3} "
+        thesis = "" if c["thesis_success"] is None else f"  {'Success' if c['thesis_success'] else 'Fail':>6}"
+        print(f"{c['object'] if obj == 'lid' else c['opens']:5} {c['offset_frac'] * 100:+8.0f} {c['offset_m'] * 1e3:+6.0f} "
+              f"{'y' if c['force_feedback'] else 'n':>3} "
               f"{'Y' if c['success'] else '-':>3} {c['max_door_angle_deg']:7.1f} {_fmt(c['time_to_90_s'], '6.1f'):>6} "
               f"{_fmt(c['peak_force_n'], '6.1f'):>6} {_fmt(c['median_radial_force_n'], '7.1f'):>7} "
               f"{c['initial_hinge_error_m'] * 1e3:8.0f} {c['final_hinge_error_m'] * 1e3:7.0f} "
-              f"{_fmt(c['grasp_slip_m'] * 1e3, '7.1f'):>7}  {c['fault'] or ''}")
+              f"{_fmt(c['grasp_slip_m'] * 1e3, '7.1f'):>7}{thesis}  {c['fault'] or ''}")
     for key, s in summary.items():
-        print(f"{key:20} success {s['success']:>6}  max t90 {_fmt(s['max_time_to_90_s'], '.1f')} s  "
+        thesis = f" (thesis {s['thesis_success']})" if "thesis_success" in s else ""
+        print(f"{key:20} success {s['success']:>6}{thesis}  max t90 {_fmt(s['max_time_to_90_s'], '.1f')} s  "
               f"max peak {_fmt(s['max_peak_force_n'], '.1f')} N  "
               f"max |medFr - 2| {_fmt(s['max_abs_median_radial_error_n'], '.1f')} N  "
               f"max final/initial hinge error {_fmt(s['max_final_over_initial_hinge_error'], '.2f')}  "

@@ -4,6 +4,7 @@ from .adaptive import AdaptiveConfig as AdaptiveConfig
 from .adaptive import AdaptiveDoorController as AdaptiveDoorController
 from .adaptive import ControlError as ControlError
 from .adaptive import ControlOutput as ControlOutput
+from .adaptive import scaled_to_radius as scaled_to_radius
 from .filters import ButterworthLowPass as ButterworthLowPass
 from .filters import ForceTare as ForceTare
 from .filters import GraspMonitor as GraspMonitor

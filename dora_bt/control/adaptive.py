@@ -65,6 +65,7 @@ clipped to 0.05 m/s) give ``alpha k = 6 rad/s`` at 3000 N/m and stay stable to a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -115,6 +116,31 @@ class AdaptiveConfig:
                 raise InvalidSpec("AdaptiveConfig", name, getattr(self, name), ">= 0")
         if self.tare_samples < 1:
             raise InvalidSpec("AdaptiveConfig", "tare_samples", self.tare_samples, ">= 1")
+
+
+REFERENCE_RADIUS = 0.77  # m, handle to hinge on the 0.9 m door the defaults were found on
+
+
+def scaled_to_radius(config: AdaptiveConfig, radius: float, reference: float = REFERENCE_RADIUS) -> AdaptiveConfig:
+    """``config`` for an object whose handle is ``radius`` m from its hinge: the lengths
+    and the speed scaled by ``radius / reference``, so that the hand sweeps the same
+    angle per second, per chord and per prior weight as on the door the defaults were
+    found on. ``v_desired`` 0.1 m/s on a 0.125 m lid turns it at 46 deg/s; the grasp then
+    lags, and each chord of 3 cm spans 14 deg.
+
+    The loop gain ``alpha`` is not a length: it depends on how stiff the arm and the
+    object are (module docstring); set it separately."""
+    k = float(radius) / reference
+    if not k > 0:
+        raise InvalidSpec("scaled_to_radius", "radius", radius, "> 0 m")
+    return dataclasses.replace(
+        config,
+        v_desired=config.v_desired * k,
+        feedback_clip=config.feedback_clip * k,
+        chord_length=config.chord_length * k,
+        prior_weight=config.prior_weight * k,
+        min_radius=min(config.min_radius, 0.25 * float(radius)),
+    )
 
 
 @dataclass(frozen=True, eq=False)

@@ -369,15 +369,27 @@ def _axis_quat(axis: str) -> list[float]:
     return q.tolist()
 
 
-def add_box_lid(mj: "mujoco.MjSpec", pos, yaw: float, size: float = 0.15) -> str:
-    """The thesis's door-opening rig (§3.1, Fig. 27): a ``size`` m box on a table, turned
-    on its side so that its lid swings about a vertical hinge, with a small bar handle.
+# MuJoCo names of the thesis's box lid (:func:`add_box_lid`); one per scene.
+LID_BOX, LID_BODY, LID_HINGE, LID_GRASP = "lidbox", "lid", "lid_hinge", "lid_grasp"
+LID_HANDLE_INSET = 0.03  # m, the lid's free edge to the handle bar's centre
+LID_HANDLE_LENGTH = 0.05  # m
+LID_HANDLE_STANDOFF = 0.035  # m, lid face to the bar's axis
 
-    Frame as for doors: ``y`` points to the side the lid opens towards, the hinge is on
-    the left seen from there. Returns the lid's hinge joint name.
+
+def add_box_lid(mj: "mujoco.MjSpec", pos, yaw: float, size: float = 0.15) -> str:
+    """The thesis's door-opening rig (§3.1, 4.2, Figs. 19 and 27): a ``size`` m box on a
+    table, turned on its side so that its lid swings about a vertical hinge, with a
+    small bar handle: a horizontal bar (19 mm, ``LID_HANDLE_LENGTH`` long) on two posts,
+    ``LID_HANDLE_STANDOFF`` off the lid and centred ``LID_HANDLE_INSET`` from its free
+    edge, so the grasp is ``size - LID_HANDLE_INSET`` (0.12 m) from the hinge. No latch;
+    the hinge has a little friction and damping.
+
+    Frame as for doors: ``y`` points to the side the lid opens towards (the box's open
+    side faces it), the hinge is on the left seen from there. Returns the hinge joint's
+    name.
     """
     s = size
-    body = mj.worldbody.add_body(name="lidbox", pos=list(pos), quat=_yaw_quat(yaw))
+    body = mj.worldbody.add_body(name=LID_BOX, pos=list(pos), quat=_yaw_quat(yaw))
     grey = [0.7, 0.72, 0.75, 1]
     wall = 0.006
     for name, center, half in (
@@ -388,21 +400,33 @@ def add_box_lid(mj: "mujoco.MjSpec", pos, yaw: float, size: float = 0.15) -> str
         ("side_r", (-s / 2 + wall / 2, -s / 2, s / 2), (wall / 2, s / 2, s / 2)),
     ):
         body.add_geom(
-            name=f"lidbox_{name}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(center), size=list(half),
+            name=f"{LID_BOX}_{name}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(center), size=list(half),
             rgba=grey, contype=STATIC, conaffinity=0,
         )
-    lid = body.add_body(name="lid", pos=[s / 2, 0, 0])
-    lid.add_joint(
-        name="lid_hinge", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, -1], range=[0, OPEN_LIMIT],
+    lid = body.add_body(name=LID_BODY, pos=[s / 2, 0, 0])
+    hinge = lid.add_joint(
+        name=LID_HINGE, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, -1], range=[0, OPEN_LIMIT],
         limited=mujoco.mjtLimited.mjLIMITED_TRUE, armature=0.001,
-    ).damping[0] = 0.05
-    lid.add_geom(
-        name="lid", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[-s / 2, -wall / 2, s / 2],
-        size=[s / 2, wall / 2, s / 2 - 0.002], rgba=[0.85, 0.3, 0.2, 1], mass=0.2, contype=MOVING, conaffinity=0,
     )
+    hinge.damping[0] = 0.2
+    hinge.frictionloss = 0.05
+    red = [0.85, 0.3, 0.2, 1]
     lid.add_geom(
-        name="lid_handle", type=mujoco.mjtGeom.mjGEOM_CAPSULE, pos=[-s + 0.03, 0.03, s / 2],
-        size=[0.008, 0.03, 0], rgba=[0.2, 0.2, 0.2, 1], mass=0.02, contype=MOVING, conaffinity=0,
+        name=LID_BODY, type=mujoco.mjtGeom.mjGEOM_BOX, pos=[-s / 2, -wall / 2, s / 2],
+        size=[s / 2, wall / 2, s / 2 - 0.002], rgba=red, mass=0.2, contype=MOVING, conaffinity=0,
     )
-    lid.add_site(name="lid_grasp", pos=[-s + 0.03, 0.03, s / 2])
-    return "lid_hinge"
+    x_bar, y_bar, z_bar = -s + LID_HANDLE_INSET, LID_HANDLE_STANDOFF, s / 2
+    dark = [0.2, 0.2, 0.2, 1]
+    for k, dx in enumerate((-1.0, 1.0)):
+        lid.add_geom(
+            name=f"lid_post_{k}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, quat=_axis_quat("y"),
+            pos=[x_bar + dx * (LID_HANDLE_LENGTH / 2 - 0.005), y_bar / 2, z_bar], size=[0.005, y_bar / 2, 0],
+            rgba=dark, mass=0.01, contype=MOVING, conaffinity=0,
+        )
+    lid.add_geom(
+        name="lid_handle", type=mujoco.mjtGeom.mjGEOM_CAPSULE, quat=_axis_quat("x"), pos=[x_bar, y_bar, z_bar],
+        size=[LEVER_RADIUS, LID_HANDLE_LENGTH / 2 - LEVER_RADIUS, 0], rgba=dark, mass=0.03, contype=MOVING,
+        conaffinity=0, friction=[1.0, 0.02, 0.002], condim=4, solref=[-30000.0, -300.0],
+    )
+    lid.add_site(name=LID_GRASP, pos=[x_bar, y_bar, z_bar])
+    return LID_HINGE

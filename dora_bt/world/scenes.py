@@ -114,7 +114,8 @@ def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None
     if table:
         _add_table(mj, (-2.4, -1.2), size=(1.6, 0.8, 0.75))
     if name == "door-opening":
-        add_box_lid(mj, (1.6, 2.6, 0.75), yaw=np.pi)
+        # The lid 5 cm behind the table's front edge (y = 2.25), opening towards -y.
+        add_box_lid(mj, (1.6, 2.30, 0.75), yaw=np.pi)
         _add_table(mj, (1.6, 2.6), size=(1.2, 0.7, 0.75))
     add_robot(mj)
     if faults:

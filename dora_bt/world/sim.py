@@ -37,7 +37,7 @@ from ..interface import (
     RobotDimensions,
     Wrench,
 )
-from .door import STATIC, WALL_THICKNESS
+from .door import LID_BODY, LID_BOX, LID_GRASP, LID_HINGE, STATIC, WALL_THICKNESS
 from .faults import FAULTS, WheelSlip
 from .injection import FaultInjector, InjectorState
 from .motion import ArmIK, BaseController
@@ -852,6 +852,42 @@ class GroundTruth:
             lever_direction=lever_x,
             handle_point_closed=handle_closed,
             edges=edges,
+            T_world_door=T_wd,
+        )
+
+    def lid(self) -> DoorTruth:
+        """The thesis's box lid (``door-opening`` scene, :func:`dora_bt.world.door.add_box_lid`)
+        as a :class:`DoorTruth`: a pull "door" 0.15 m wide with no latch; ``handle_point``
+        is the grasp point on its bar, ``lever_direction`` along the bar towards the hinge
+        side, ``T_world_door`` the box's frame (``y`` towards the side the lid opens to)."""
+        w = self._w
+        m, d = w.model, w.data
+        if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, LID_BODY) < 0:
+            raise DoraError(f"scene {w.scene.name!r} has no lid (the door-opening scene has the thesis's box)")
+        box, lid = m.body(LID_BOX).id, m.body(LID_BODY).id
+        T_wd = _pose(d.xpos[box], d.xmat[box])
+        R_lid = d.xmat[lid].reshape(3, 3)
+        size = 2.0 * float(m.body(LID_BODY).pos[0])
+        handle = d.site_xpos[m.site(LID_GRASP).id].copy()
+        hinge = d.xpos[lid].copy()
+        hinge[2] = handle[2]
+        p_closed = T_wd[:3, :3] @ (m.body(LID_BODY).pos + m.site(LID_GRASP).pos) + T_wd[:3, 3]
+        mid = lambda x: d.xpos[lid] + R_lid @ np.array([x, 0.0, size / 2])
+        return DoorTruth(
+            angle=float(d.qpos[m.jnt_qposadr[m.joint(LID_HINGE).id]]),
+            lever_angle=0.0,
+            latch_engaged=False,
+            opens="pull",
+            hinge_side="left",
+            width=size,
+            height=size,
+            center=mid(-size / 2),
+            normal=T_wd[:3, 1].copy(),
+            hinge_point=hinge,
+            handle_point=handle,
+            lever_direction=R_lid[:, 0].copy(),
+            handle_point_closed=p_closed,
+            edges=np.array([mid(0.0), mid(-size)]),
             T_world_door=T_wd,
         )
 

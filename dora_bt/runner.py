@@ -166,6 +166,10 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
     events = events if events is not None else TickEvents()
     peak_angle = PeakDoorAngle(world)
     post_tick = [events, peak_angle]
+    passage = Passage(world) if any(getattr(n, "bt_id", type(n).__name__) == "PassThrough"
+                                    for n in root.iterate()) else None
+    if passage is not None:
+        post_tick.append(passage)
     recorder = None
     part = None
     if record is not None:
@@ -201,6 +205,8 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
                                  timing=getattr(world, "timing", None))
         wall = time.perf_counter() - wall0
         outcome = _outcome(tree, world, status, wall, record, limit, float(np.rad2deg(peak_angle.value)))
+        if passage is not None:
+            outcome.update(passage.figures())
         if snapshots is not None:
             snapshots.write(snapshot, outcome)
         if recorder is not None:
@@ -348,6 +354,36 @@ class PeakDoorAngle:
 
     def __call__(self, tree) -> None:
         self.value = max(self.value, self.world.truth.door().angle)
+
+
+class Passage:
+    """Scoring a pass through the doorway (a tree with a ``PassThrough`` node), from the
+    simulator's truth after every tick: the smallest distance between the base's hull and
+    the door's leaf, casing and wall (``clearance_min_m``), the ticks on which the base
+    touched one of them, and at the end whether the whole footprint stands past the
+    wall's far face on the side the robot did not start on (``passed_through``)."""
+
+    def __init__(self, world):
+        self.world = world
+        self.clearance = float("inf")
+        self.contact_ticks = 0
+        corners = world.truth.base_in_door_frame()
+        self.start_side = 1.0 if float(np.mean(corners[:, 1])) > 0 else -1.0
+
+    def __call__(self, tree) -> None:
+        clearance, touching = self.world.truth.base_door_clearance()
+        self.clearance = min(self.clearance, clearance)
+        self.contact_ticks += int(touching)
+
+    def figures(self) -> dict:
+        from .world.door import WALL_THICKNESS
+
+        y = self.world.truth.base_in_door_frame()[:, 1] * -self.start_side  # > 0: on the far side
+        return {
+            "passed_through": bool(np.min(y) > WALL_THICKNESS / 2),
+            "clearance_min_m": round(self.clearance, 4),
+            "base_contact_ticks": self.contact_ticks,
+        }
 
 
 class Snapshots:

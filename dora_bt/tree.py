@@ -45,6 +45,7 @@ DORA_NODES = (
     "AdaptiveOpen",
     "Release",
     "FaultIs",
+    "PassThrough",
 )
 
 

@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from dora_bt.tree import DEFAULT_TREE
+from dora_bt.tree import DEFAULT_TREE, TREES_DIR
 
 bt = pytest.importorskip("behaviortreepy", reason="behaviortreepy (BehaviorTree.CPP 4.8 bindings, CPython 3.11 x86_64) is not installed")
 
@@ -30,9 +30,9 @@ def model():
     return nodes
 
 
-def stripped_tree(model) -> tuple[str, list[tuple[str, str]]]:
-    """open_door.xml with dora-bt nodes' attributes checked against their ports and removed."""
-    root = ET.parse(DEFAULT_TREE).getroot()
+def stripped_tree(model, path=DEFAULT_TREE) -> tuple[str, list[tuple[str, str]]]:
+    """The tree (open_door.xml) with dora-bt nodes' attributes checked against their ports and removed."""
+    root = ET.parse(path).getroot()
     dora_elements = []
     for element in root.iter():
         if element.tag not in model:
@@ -107,3 +107,21 @@ def test_the_mission_structure_runs_as_in_btcpp(model):
     for i, (e, g) in enumerate(zip(expected["ticks"], got["ticks"])):
         assert e == g, f"tick {i}: BT.CPP {e} dora-bt {g}"
     assert expected["final_halt"] == got["final_halt"]
+
+
+def test_btcpp_verifies_instantiates_and_ticks_open_and_pass(model):
+    path = TREES_DIR / "open_and_pass.xml"
+    factory = factory_with(model)
+    factory.register_behavior_tree_from_text(path.read_text())
+    assert set(factory.registered_behavior_trees()) == {"OpenAndPass", "SearchByTurning", "GraspAndOpen"}
+    xml, dora_elements = stripped_tree(model, path)
+    assert ("PassThrough", "PassThrough") in dora_elements
+    ticked = []
+
+    def on_tick(node):
+        ticked.append(node.name())
+        return bt.NodeStatus.SUCCESS
+
+    tree = factory_with(model, on_tick).create_tree_from_text(xml)
+    assert tree.tick_once() == bt.NodeStatus.SUCCESS
+    assert ticked[-2:] == ["AdaptiveOpen", "PassThrough"]

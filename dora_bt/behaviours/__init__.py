@@ -2,6 +2,7 @@
 
 from .base import RobotBehaviour as RobotBehaviour
 from .base import parameter as parameter
+from .doorway import PassThrough as PassThrough
 from .manipulation import AdaptiveOpen as AdaptiveOpen
 from .manipulation import FaultIs as FaultIs
 from .manipulation import Grasp as Grasp

@@ -112,7 +112,7 @@ class ArmIK:
         velocities = dict(zip(ARM_JOINTS, limits.velocity))
         velocities.update({BASE_JOINTS[0]: MAX_BASE_SPEED, BASE_JOINTS[1]: MAX_BASE_SPEED, BASE_JOINTS[2]: MAX_BASE_YAW_RATE})
         self.limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, velocities)]
-        self.collision_limit = None
+        self.collision_limit = self.arm_collision_limit = None
         if door_geoms and arm_geoms:
             # The base's hull against the leaf too: a whole-body base is free to drive into
             # the swing of a pulled leaf (it met the leaf at 94 deg, 120 N). Not against the
@@ -123,6 +123,14 @@ class ArmIK:
             self.collision_limit = mink.CollisionAvoidanceLimit(
                 model,
                 geom_pairs=[(list(arm_geoms) + base_geoms, list(door_geoms))],
+                minimum_distance_from_collisions=0.02,
+                collision_detection_distance=0.15,
+            )
+            # Arm only, on request (solve(avoid=True)): the arm's links alone (the base's
+            # rows would have no arm columns to answer with).
+            self.arm_collision_limit = mink.CollisionAvoidanceLimit(
+                model,
+                geom_pairs=[(list(arm_geoms), list(door_geoms))],
                 minimum_distance_from_collisions=0.02,
                 collision_detection_distance=0.15,
             )
@@ -175,7 +183,8 @@ class ArmIK:
             self._whole_body_since = since.copy()
             self.posture_task.set_target(since)
 
-    def solve(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool) -> np.ndarray:
+    def solve(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool,
+              avoid: bool = False) -> np.ndarray:
         """Joint velocity (nv,) that moves the hand towards ``T_world_hand`` over ``dt`` s.
 
         The QP of :meth:`solve_mink` on the moving dofs only (module docstring):
@@ -183,8 +192,9 @@ class ArmIK:
         ``H = W'W + (damping + mu) I``, ``c = -W'e`` with the stacked cost-weighted task
         Jacobians ``W`` and errors ``e`` (hand, posture, base damping), ``mu`` the hand
         task's Levenberg-Marquardt term; bounds ``max(-v_max dt, -g (q - q_min)) <= x
-        <= min(v_max dt, g (q_max - q))`` (g = 0.95); collision rows ``G x <= h``; whole body:
-        the no-sideways row ``a x = 0``."""
+        <= min(v_max dt, g (q_max - q))`` (g = 0.95); collision rows ``G x <= h`` (whole
+        body: arm and base against the leaves; arm only with ``avoid``: the arm's links);
+        whole body: the no-sideways row ``a x = 0``."""
         q = self._clip(q)
         cfg = self.configuration
         cfg.data.qpos[:] = q
@@ -205,8 +215,15 @@ class ArmIK:
         gain = self._config_gain  # unlimited dofs have infinite q_min/q_max
         upper = np.minimum(qp.v_max * dt, gain * (qp.q_max - qd))
         lower = np.maximum(-qp.v_max * dt, -gain * (qd - qp.q_min))
-        if not whole_body:
+        if not whole_body and not (avoid and self.arm_collision_limit is not None):
             x, _, exitflag, _ = daqp.solve(H, c, qp.no_rows, upper, lower, qp.box_sense)
+        elif not whole_body:
+            G, h = self.arm_collision_limit.compute_qp_inequalities(cfg, dt)
+            active = np.isfinite(h)
+            A = G[active][:, qp.dofs] if active.any() else qp.no_rows
+            bupper = np.concatenate([upper, h[active]])
+            blower = np.concatenate([lower, np.full(A.shape[0], -1e30)])
+            x, _, exitflag, _ = daqp.solve(H, c, A, bupper, blower, np.zeros(len(bupper), dtype=np.intc))
         else:
             rows, row_upper = [], []
             if self.collision_limit is not None:

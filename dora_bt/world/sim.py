@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import copy
 import dataclasses
+import math
 import time
 
 import cv2
@@ -370,7 +371,8 @@ class World:
                 # Arm only on a moving base (following a door, coasting to a stop): solve for
                 # where the base will be at the end of this step, not where it was.
                 q[self._base_qpos] += self.data.qvel[self._base_dof] * dt
-            v = self.ik.solve(q, setpoint, dt, self._whole_body)
+            avoid = bool(getattr(self._controller, "avoid_collisions", False))
+            v = self.ik.solve(q, setpoint, dt, self._whole_body, avoid=avoid)
             self._ik_idle = float(np.max(np.abs(v[self.ik.arm_dofs]))) < 1e-4  # rad/s: a 1 microradian step
             self.q_cmd = self.q_cmd + v[self.ik.arm_dofs] * dt
             if self._whole_body:
@@ -799,6 +801,7 @@ class GroundTruth:
     def __init__(self, world: World):
         self._w = world
         self._cache: tuple | None = None
+        self._passage: tuple | None = None
         m = world.model
         self._ids = [
             dict(
@@ -854,6 +857,38 @@ class GroundTruth:
             edges=edges,
             T_world_door=T_wd,
         )
+
+    def base_door_clearance(self, index: int = 0, reach: float = 1.0) -> tuple[float, bool]:
+        """(the smallest distance, m, between the base's hull and the door's leaf, casing or
+        the wall round the doorway, capped at ``reach``; whether the base touches any of
+        them now). Scoring only: a robot passing a doorway must touch neither."""
+        w = self._w
+        m, d = w.model, w.data
+        if self._passage is None or self._passage[0] != index:
+            door = w.scene.doors[index]
+            base = [g for g in range(m.ngeom) if m.geom_bodyid[g] == w._base_body and m.geom_contype[g]]
+            others = [m.geom(f"{door.prefix}leaf").id] + [m.geom(n).id for n in door.static_boxes]
+            self._passage = (index, base, set(others), [(b, o) for b in base for o in others])
+        _, base, others, pairs = self._passage
+        clearance = min(mujoco.mj_geomDistance(m, d, b, o, reach, None) for b, o in pairs)
+        touching = any(
+            (c.geom1 in others and m.geom_bodyid[c.geom2] == w._base_body)
+            or (c.geom2 in others and m.geom_bodyid[c.geom1] == w._base_body)
+            for c in d.contact[: d.ncon]
+        ) if d.ncon else False
+        return float(clearance), bool(touching)
+
+    def base_in_door_frame(self, index: int = 0) -> np.ndarray:
+        """(4, 2): the base footprint's corners in the door's frame (x along the wall, y
+        towards the side the door opens to; the wall's faces at y = +-WALL_THICKNESS/2)."""
+        w = self._w
+        T = self.door(index).T_world_door
+        x, y, yaw = self.base_pose()
+        c, s = math.cos(yaw), math.sin(yaw)
+        corners = np.array([[sx * BASE_LENGTH / 2, sy * BASE_WIDTH / 2] for sx in (1, -1) for sy in (1, -1)])
+        world_xy = np.array([x, y]) + corners @ np.array([[c, s], [-s, c]])
+        rel = world_xy - T[:2, 3]
+        return rel @ T[:2, :2]
 
     def lid(self) -> DoorTruth:
         """The thesis's box lid (``door-opening`` scene, :func:`dora_bt.world.door.add_box_lid`)

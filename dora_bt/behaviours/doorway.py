@@ -1,0 +1,263 @@
+"""Through the doorway: after the opening, drive the base wholly past the door's plane.
+
+:class:`PassThrough` follows :class:`dora_bt.behaviours.AdaptiveOpen` in
+``trees/open_and_pass.xml``; the hand still holds the handle, the leaf stands at about
+90 deg. Everything is planned from the door as perceived (the ``DoorTarget`` and the
+``DoorEstimate``'s width) and followed on odometry.
+
+The doorway's frame: ``lat`` along the closed door from the hinge towards the latch edge,
+``u`` through the doorway, away from the side the robot stands on. The base drives along
+the line through the middle of the gap between the open leaf (at the hinge, ``THICKNESS``
+thick) and the latch jamb, heading along ``u``.
+
+* Push door: the leaf stands on the far side, the robot in the doorway behind it (the
+  opening's base servo drove it there). The arm keeps the hand on the handle
+  (:class:`HoldDoor`: it gives way to the force along the leaf, not across it, and the
+  arm-only IK keeps the arm's links off the leaf) while the base drives through, so a
+  closer cannot swing the leaf onto the base. The hand lets go once the whole base is out
+  of the leaf's swing (the disc of the door's width about the hinge, plus ``margin``);
+  the leaf may then close behind the robot.
+* Pull door: not implemented. The arm holds the leaf's outer face, on the robot's side of
+  the doorway: the base cannot pass while holding it, and let go, a closer swings it shut
+  across the base's way. FAILURE, naming it, with the door still held open.
+
+SUCCESS when the base's centre is ``past`` m (plus half its length) beyond the door's
+plane and out of the leaf's swing, the door let go; FAILURE, after letting go, when the
+hand force passes ``force_limit`` while holding or the hand falls ``max_hand_error`` m off
+its hold (the arm cannot reach), or on ``timeout``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from py_trees.ports import PortInformation
+
+from ..control import ButterworthLowPass
+from ..navigation import PathFollower
+from ..perception import DoorEstimate
+from ..skills import door_opening as skills
+from .base import RobotBehaviour, Status, parameter
+
+GRIPPER_OPEN = skills.GRIPPER_OPEN
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    v = np.asarray(v, dtype=float)[:2]
+    return v / np.linalg.norm(v)
+
+
+class HoldDoor:
+    """A hand controller (:class:`dora_bt.interface.HandController`, run in the robot's
+    100 Hz loop) that holds the hand where it is and gives way to the force on it: the
+    set-point moves ``gain`` m/s per N along the filtered, tared force, at most
+    ``max_give`` m from the hold. A stiff hold against a leaf that the moving base drags
+    the hand along loads the hinge radially: 60-91 N on 4 of 11 random push doors."""
+
+    avoid_collisions = True  # the arm-only IK keeps the arm's links off the leaf the base passes
+
+    def __init__(self, T_hold: np.ndarray, gain: float = 0.001, cutoff_hz: float = 5.0, tare_samples: int = 10,
+                 max_give: float = 0.2, robot=None, force_limit: float = math.inf):
+        self.T = np.array(T_hold, dtype=float)
+        self.p0 = self.T[:3, 3].copy()
+        self.gain, self.max_give, self.tare_samples = gain, max_give, tare_samples
+        self._filter = ButterworthLowPass(cutoff_hz)
+        self._tare: list[np.ndarray] = []
+        self.f0: np.ndarray | None = None
+        self.force = np.zeros(3)  # N, tared and filtered, world frame
+        self.across: np.ndarray | None = None  # unit, horizontal, normal to the leaf (no give along it)
+        self.peak_force_n = 0.0
+        # Over the limit the fingers open from the control loop (as AdaptiveOpen's do): at
+        # the tree's 20 Hz an arm link that met the leaf took |F| 13 N past an 80 N limit.
+        self.robot, self.force_limit = robot, float(force_limit)
+        self.tripped: float | None = None  # |F| (N) when the limit tripped
+
+    def update(self, t: float, T_world_hand: np.ndarray, wrench, dt: float):
+        f = np.asarray(wrench.force_world, dtype=float)
+        if self.f0 is None:
+            self._tare.append(f)
+            if len(self._tare) >= self.tare_samples:
+                self.f0 = np.mean(self._tare, axis=0)
+            return self.T, False
+        self.force = self._filter.update(f - self.f0, dt)
+        f_norm = float(np.linalg.norm(self.force))
+        self.peak_force_n = max(self.peak_force_n, f_norm)
+        if self.tripped is not None:
+            return self.T, False
+        if f_norm > self.force_limit:
+            self.tripped = f_norm
+            if self.robot is not None:
+                self.robot.command_gripper(GRIPPER_OPEN)
+            return self.T, False
+        # Give way along the leaf (radially) and vertically, not across it: across, the
+        # force is the closer's, and giving way to it would let the door close.
+        f = self.force if self.across is None else self.force - (self.force @ self.across) * self.across
+        p = self.T[:3, 3] + self.gain * f * dt
+        give = p - self.p0
+        if np.linalg.norm(give) > self.max_give:
+            p = self.p0 + give * self.max_give / np.linalg.norm(give)
+        self.T[:3, 3] = p
+        return self.T, False
+
+
+class PassThrough(RobotBehaviour):
+    """Drive through the doorway of the door just opened (module docstring)."""
+
+    INPUT_PORTS = {
+        "target": PortInformation(data_type=skills.DoorTarget, description="the door as perceived (DoorTarget)"),
+        "door": PortInformation(data_type=DoorEstimate, required=False,
+                                description="the DoorEstimate (its width; else the handle's radius + 10 cm)"),
+        "past": parameter(float, 0.25, "end with the base's footprint this far past the door's plane (m)"),
+        "margin": parameter(float, 0.12, "push door: let go once the base is this far outside the leaf's swing (m)"),
+        "speed": parameter(float, 0.1, "base speed through the doorway (m/s)"),
+        "force_limit": parameter(float, 80.0, "let go and fail above this hand force while holding the door (N)"),
+        "max_hand_error": parameter(float, 0.05, "fail when the hand is this far from its hold (m)"),
+        "timeout": parameter(float, 60.0, "give up after this long (s of robot time)"),
+    }
+    OUTPUT_PORTS: dict = {}
+
+    THICKNESS = 0.05  # m, taken for the leaf (DoorSpec's range reaches 0.06)
+    JAMB_GAP = 0.01  # m, the leaf's gap to the jamb
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.peak_force_n: float | None = None
+        self._phase = ""
+        self._error = ""
+
+    # -- geometry ------------------------------------------------------------------
+    def _frame(self, target: skills.DoorTarget, door) -> None:
+        t = target.closed()
+        self.hinge = np.asarray(t.p_hinge_world, dtype=float)[:2]
+        self.lat = _unit(t.latch_dir_world)
+        self.n_open = _unit(t.n_open_world)
+        self.push = t.opens == "push"
+        self.u = self.n_open if self.push else -self.n_open
+        radius = float(np.linalg.norm((t.p_handle_world - t.p_hinge_world)[:2]))
+        self.width = float(door.width) if door is not None and getattr(door, "width", None) else radius + 0.1
+        dims = self.robot.dims
+        self.base_length, self.base_width = dims.base_length, dims.base_width
+        # The line through the middle of the gap between the open leaf and the latch jamb.
+        middle = (self.THICKNESS + self.width + self.JAMB_GAP) / 2
+        self.line_point = self.hinge + self.lat * middle
+        self.lateral_room = (self.width + self.JAMB_GAP - self.THICKNESS) / 2 - self.base_width / 2
+
+    def _s(self, xy: np.ndarray) -> float:
+        """How far (m) ``xy`` lies along ``u`` past the door's plane."""
+        return float((np.asarray(xy)[:2] - self.hinge) @ self.u)
+
+    def _goal_s(self) -> float:
+        """Where the base's centre stops along ``u``: the footprint ``past`` beyond the
+        plane, and (push) out of the leaf's swing by ``margin``."""
+        s = self.past + self.base_length / 2
+        if self.push:
+            # The rear corner on the hinge side is the nearest to the hinge.
+            side = max(0.0, (self.THICKNESS + self.width + self.JAMB_GAP) / 2 - self.base_width / 2)
+            reach = self.width + self.margin
+            s = max(s, self.base_length / 2 + math.sqrt(max(reach ** 2 - side ** 2, 0.0)))
+        return s
+
+    def _line_path(self, s0: float, s1: float) -> np.ndarray:
+        return np.array([self.line_point + self.u * s0, self.line_point + self.u * s1])
+
+    # -- lifecycle -----------------------------------------------------------------
+    def initialise(self) -> None:
+        self.past, self.margin = float(self.get_input("past")), float(self.get_input("margin"))
+        self.speed, self.force_limit = float(self.get_input("speed")), float(self.get_input("force_limit"))
+        self.max_hand_error = float(self.get_input("max_hand_error"))
+        self.timeout = float(self.get_input("timeout"))
+        self._t0 = self.robot.time
+        self._error = ""
+        self.peak_force_n = 0.0
+        target = self.input_or_none("target")
+        if target is None:
+            self._phase, self._error = "failed", "no target on the blackboard"
+            return
+        self._frame(target, self.input_or_none("door"))
+        self._heading = math.atan2(self.u[1], self.u[0])
+        odom = self.robot.odometry()
+        if self.lateral_room < 0.0:
+            self._phase, self._error = "failed", (f"doorway too narrow: {self.width:.2f} m leaves "
+                                                  f"{self.lateral_room * 100:.0f} cm beside the base")
+            return
+        if self.push:
+            self._hold = HoldDoor(self.robot.hand_pose_commanded(), robot=self.robot, force_limit=self.force_limit)
+            # The leaf at about 90 deg: along u, its normal along lat.
+            self._hold.across = np.array([self.lat[0], self.lat[1], 0.0])
+            self.robot.run_hand_controller(self._hold)
+            s_goal = self._goal_s()
+            self._follower = PathFollower(self._line_path(max(self._s(odom.xy), -0.5), s_goal), goal_yaw=self._heading,
+                                          v_max=self.speed, omega_max=0.4, pos_tol=0.03, yaw_tol=np.deg2rad(5.0))
+            self._phase = "holding"
+            self.event(f"push door: holding it open while the base drives {s_goal - self._s(odom.xy):.2f} m "
+                       f"through the doorway, out of the leaf's swing")
+        else:
+            # The arm holds the outer face of a pulled leaf, which stands on the robot's side:
+            # the base cannot pass while holding it, and let go, a closer swings it shut
+            # across the base's way (8 of 9 random pull doors have one).
+            self._phase, self._error = "failed", ("passing a pull door is not implemented (the arm holds its outer "
+                                                  "face; let go, a closer would swing it shut across the base's way): "
+                                                  "the door is held open")
+
+    def _fail(self, text: str) -> Status:
+        self.robot.command_base(0.0, 0.0)
+        self._phase, self._error = "failed", text
+        self.event(text)
+        return Status.FAILURE
+
+    def update(self) -> Status:
+        if self._phase == "failed":
+            self.feedback_message = self._error
+            return Status.FAILURE
+        if self.robot.time - self._t0 > self.timeout:
+            if self._phase == "holding":
+                self.robot.run_hand_controller(None)
+                self.robot.command_gripper(GRIPPER_OPEN)
+            return self._fail(f"timed out after {self.timeout:.0f} s ({self._phase})")
+        odom = self.robot.odometry()
+        if self._phase == "holding":
+            return self._update_holding(odom)
+        if self._phase == "clearing":
+            return self._update_clearing()
+        return self._fail(f"unknown phase {self._phase!r}")
+
+    def _update_holding(self, odom) -> Status:
+        self.peak_force_n = max(self.peak_force_n or 0.0, self._hold.peak_force_n)
+        if self._hold.tripped is not None:
+            self.robot.run_hand_controller(None)
+            return self._fail(f"force limit while holding the door: |F| = {self._hold.tripped:.0f} N > "
+                              f"{self.force_limit:.0f} N; let go")
+        error = float(np.linalg.norm(self.robot.hand_pose()[:3, 3] - self._hold.T[:3, 3]))
+        if error > self.max_hand_error:
+            self.robot.run_hand_controller(None)
+            self.robot.command_gripper(GRIPPER_OPEN)
+            return self._fail(f"the arm cannot hold the door from here: the hand is {error * 100:.0f} cm off the "
+                              f"handle {self._s(odom.xy):.2f} m past the plane")
+        v, omega, done = self._follower.command(odom)
+        self.robot.command_base(v, omega)
+        s = self._s(odom.xy)
+        self.feedback_message = f"holding the door, {self._goal_s() - s:.2f} m to go"
+        if done or s >= self._goal_s() - 0.03:
+            self.robot.command_base(0.0, 0.0)
+            self._release = skills.Release(backoff=0.3)
+            self._release.start(self.robot)
+            self._phase = "clearing"
+            self.event(f"out of the leaf's swing ({s:.2f} m past the plane): letting go of the door")
+        return Status.RUNNING
+
+    def _update_clearing(self) -> Status:
+        result = self._release.poll(self.robot)
+        if result.status == skills.RUNNING:
+            self.feedback_message = "letting go of the door"
+            return Status.RUNNING
+        if result.status == skills.FAILURE:
+            return self._fail(f"could not let go of the handle: {result.message}")
+        self.robot.command_arm_home()
+        self.event(f"through the doorway: the base's centre {self._s(self.robot.odometry().xy):.2f} m past the "
+                   f"door's plane, the door let go")
+        return Status.SUCCESS
+
+    def terminate(self, new_status: Status) -> None:
+        if self.robot is not None and new_status == Status.INVALID:
+            self.robot.command_base(0.0, 0.0)

@@ -1,0 +1,56 @@
+"""trees/open_and_pass.xml: through the doorway after the opening (real physics, real ticks)."""
+
+import numpy as np
+import pytest
+
+from dora_bt.behaviours.doorway import HoldDoor
+from dora_bt.interface import Wrench
+from dora_bt.runner import run_mission
+from dora_bt.tree import TREES_DIR
+from dora_bt.world import DoorSpec
+
+PASS_TREE = TREES_DIR / "open_and_pass.xml"
+
+
+def test_a_push_door_with_a_closer_is_held_open_while_the_base_passes():
+    out = run_mission(PASS_TREE, door=DoorSpec(opens="push", closer=4.0))
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["passed_through"] is True  # the whole footprint past the wall's far face, by truth
+    assert out["base_contact_ticks"] == 0
+    assert out["clearance_min_m"] > 0.03
+    assert out["peak_force_n"] <= 80.0
+
+
+def test_a_pull_door_is_not_passed_and_the_reason_says_so_with_the_door_held_open():
+    out = run_mission(PASS_TREE, door=DoorSpec(opens="pull", closer=4.0))
+    assert out["status"] == "FAILURE"
+    assert "passing a pull door is not implemented" in out["reason"]
+    assert out["passed_through"] is False
+    assert out["base_contact_ticks"] == 0
+    assert out["door_angle_deg"] > 85.0  # still held
+
+
+def test_the_default_mission_has_no_passage_figures():
+    out = run_mission(door=DoorSpec(opens="push"), time_limit=1.0)
+    assert "passed_through" not in out
+
+
+def _wrench(f):
+    return Wrench(np.asarray(f, dtype=float), np.zeros(3), np.eye(3), 0.0)
+
+
+def test_the_hold_gives_way_along_the_leaf_but_not_across_it():
+    T = np.eye(4)
+    hold = HoldDoor(T, gain=0.002, tare_samples=3)
+    hold.across = np.array([1.0, 0.0, 0.0])
+    for _ in range(3):
+        hold.update(0.0, T, _wrench([5.0, 5.0, 0.0]), 0.01)  # tared: the load when the hold began
+    for _ in range(200):
+        goal, whole_body = hold.update(0.0, T, _wrench([25.0, 25.0, 0.0]), 0.01)
+    assert not whole_body
+    give = goal[:3, 3]
+    assert give[0] == pytest.approx(0.0, abs=1e-12)  # across the leaf: the closer's push is held
+    assert 0.07 < give[1] < 0.081  # along it: 20 N x 0.002 m/(N s) x 2 s, less the filter's lag
+    for _ in range(5000):
+        goal, _ = hold.update(0.0, T, _wrench([25.0, 25.0, 0.0]), 0.01)
+    assert np.linalg.norm(goal[:3, 3]) == pytest.approx(hold.max_give)

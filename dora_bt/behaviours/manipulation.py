@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from py_trees.ports import PortInformation
 
+from .. import skills
 from ..control import AdaptiveConfig
-from ..skills import door_opening as skills
 from .base import RobotBehaviour, Status, parameter
 
 
@@ -97,7 +97,7 @@ class Unlatch(SkillChain):
     """Press the lever down along its arc (the gripper rolls with it) until the door gives;
     press further and test again while it does not, up to the lever's stop. FAILURE,
     after letting go, on a latch that does not release, a lever too stiff for the grip or
-    a silent F/T sensor (:class:`dora_bt.skills.door_opening.Unlatch`)."""
+    a silent F/T sensor (:class:`dora_bt.skills.unlatching.Unlatch`)."""
 
     INPUT_PORTS = {
         **_TARGET,

@@ -10,7 +10,7 @@ from ..navigation import ObstacleWatch, PathFollower, PlanningError, clearance_m
 from ..perception import DoorEstimate
 from ..perception.ajar import AJAR_DEG, measure_ajar
 from ..perception.relocalise import observe_plane_near
-from ..skills.door_opening import DoorTarget, standoff_base_pose
+from ..skills.target import DoorTarget, standoff_base_pose
 from .base import RobotBehaviour, Status, parameter
 
 
@@ -228,7 +228,7 @@ class Navigate(RobotBehaviour):
 
 class NavigateToHandle(Navigate):
     """Drive to the manipulation stand-off for ``target`` (a DoorTarget), where the
-    skills expect the base: :func:`dora_bt.skills.door_opening.standoff_base_pose`
+    skills expect the base: :func:`dora_bt.skills.target.standoff_base_pose`
     (its defaults are tuned per opening direction, so the leaf's sweep clears the base).
 
     With ``door`` (the DoorEstimate ``target`` was measured with), it checks its odometry

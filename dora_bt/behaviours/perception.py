@@ -15,7 +15,7 @@ from ..errors import DoraError
 from ..perception.ajar import AJAR_DEG, measure_ajar
 from ..perception.holes import fill_speckle_holes
 from ..navigation import PathFollower, PlanningError
-from ..skills.door_opening import DoorTarget
+from ..skills.target import DoorTarget
 from .base import RobotBehaviour, Status, parameter
 from .navigation import GuardedDrive, plan_base_path
 

@@ -15,8 +15,7 @@ from py_trees.ports import PortInformation
 
 from dora_bt.behaviours import RobotBehaviour, parameter
 from dora_bt.behaviours.base import Status
-from dora_bt.skills import DoorTarget, MoveHand, resolve_grasp_yaw
-from dora_bt.skills.door_opening import FAILURE, RUNNING
+from dora_bt.skills import FAILURE, RUNNING, DoorTarget, MoveHand, resolve_grasp_yaw
 
 
 class _Tap:

@@ -1,0 +1,409 @@
+"""Opening the unlatched door: :class:`AdaptiveOpen`, the adaptive arc
+(:mod:`dora_bt.control`) at 100 Hz in the robot's loop, the base following (its
+``base`` option); :class:`OpenTrace` logs it per control tick.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..control import (
+    AdaptiveConfig,
+    AdaptiveDoorController,
+    ControlError,
+    ControlOutput,
+    GraspMonitor,
+    GraspState,
+    WrenchConditioner,
+    force_governor,
+)
+from ..errors import InvalidSpec
+from ..interface import Robot, Wrench
+from .grasping import Release, _let_go_text
+from .skill import FAILURE, GRIPPER_OPEN, RUNNING, SUCCESS, Skill, SkillResult
+from .target import Z_WORLD, DoorTarget, _rotation
+
+
+@dataclass
+class OpenTrace:
+    """Per control tick (100 Hz) of :class:`AdaptiveOpen`, world frame, SI units."""
+
+    t: list = field(default_factory=list)
+    p_hand: list = field(default_factory=list)
+    p_cmd: list = field(default_factory=list)
+    p_hinge_est: list = field(default_factory=list)
+    v_ref: list = field(default_factory=list)
+    v_ref_no_feedback: list = field(default_factory=list)
+    f_radial: list = field(default_factory=list)
+    force_norm: list = field(default_factory=list)
+    door_angle_est: list = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self.__dict__.items()}
+
+
+class _OpenLaw:
+    """The :class:`dora_bt.world.HandController` run inside the robot's control loop."""
+
+    REFLEX_RISE = 25.0  # N over two samples (20 ms): an impact, not the pads' 8-12 N stick-slip
+
+    def __init__(self, skill: "AdaptiveOpen", robot: Robot, T_start: np.ndarray, grasp_width: float):
+        cfg = skill.config
+        self.skill, self.robot = skill, robot
+        tg = skill.target
+        self.ctrl = AdaptiveDoorController(cfg, tg.p_hinge_world, T_start[:3, 3], tg.n_open_world, 0.0)
+        self.R0 = T_start[:3, :3].copy()
+        self.p_cmd = T_start[:3, 3].copy()
+        self.T_hold: np.ndarray | None = None
+        self.force = WrenchConditioner(cfg.tare_samples)
+        # The pads creep into the bar by a few mm under the 40 N grip and the lever's
+        # roll; a handle that slipped out lets the fingers collapse to ~0.
+        drop = max(0.004, grasp_width - skill.lost_width)
+        self.monitor = GraspMonitor(grasp_width, force_limit=skill.force_limit, width_drop=drop, persist_s=0.03)
+        self.fault: str | None = None
+        self.fault_kind: str | None = None
+        self.fault_time: float | None = None
+        self.reached = False
+        self.t_reached = math.inf
+        self.peak_force = 0.0  # N, |conditioned force| over every tick, holding included
+        self.events: list[str] = []
+        self._stalled_since: float | None = None
+        self._scale = 1.0
+        self._arm_only = False  # after an impact or a stop: the base halts, the arm alone holds the hand
+        self._following = False  # arm only since, the base on the follow servo
+        self._impact: tuple[float, float, float] | None = None  # (t, door angle deg, rise N) of the last impact
+        # Travel of the hand along its path (m, horizontal): a 90 deg opening sweeps about
+        # radius * pi/2 whatever the hinge estimate does; see AdaptiveOpen.
+        self.radius0 = float(np.linalg.norm((T_start[:3, 3] - tg.p_hinge_world)[:2]))
+        self.travel = 0.0
+        self._p_prev = T_start[:3, 3].copy()
+
+    def _stop(self, T_world_hand: np.ndarray, kind: str | None, message: str | None, t: float) -> None:
+        # Hold where the hand *is*: the stiff arm would otherwise keep pressing.
+        self.T_hold = T_world_hand.copy()
+        if self.skill.base == "follow":
+            self.robot.command_base(0.0, 0.0)
+        if kind is not None:
+            self._arm_only = True  # a fault: stop the base, whose momentum would load the grasp
+        if kind in ("force_limit", "blocked"):
+            # Let go now, from the control loop: a door pushed shut harder than the limit
+            # keeps loading the hand until the fingers open (the Release skill follows).
+            self.robot.command_gripper(GRIPPER_OPEN)
+        if kind is not None and self.fault is None:
+            self.fault_kind, self.fault, self.fault_time = kind, message, t
+
+    def _yield(self, force: np.ndarray, dt: float) -> np.ndarray:
+        """Set-point velocity that gives way to a force above 90 % of the limit (m/s,
+        along the force the environment applies: a door pushed shut by a person, a
+        closer stronger than the grip can hold, moves the hand instead of loading it)."""
+        f = math.hypot(*force)
+        excess = f - 0.9 * self.skill.force_limit
+        return np.zeros(3) if excess <= 0 else 0.003 * excess * force / f
+
+    def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
+        sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        force = sample.force_world
+        f_norm = math.hypot(*force)
+        self.peak_force = max(self.peak_force, f_norm)
+        if sample.event:
+            self.events.append(sample.event)
+        whole_body = self.skill.base == "whole_body" and not self._arm_only
+        if self.T_hold is not None:
+            self.T_hold[:3, 3] += self._yield(force, dt) * dt
+            return self.T_hold, whole_body
+        if sample.stale_s > self.force.silent_after:
+            self._stop(T_world_hand, "ft_silent", f"F/T sensor silent: no new reading for {sample.stale_s:.2f} s", t)
+            return self.T_hold, whole_body
+        status = self.monitor.update(t, force, self.robot.gripper_width())
+        if not status.ok:
+            kind = "force_limit" if status.state is GraspState.FORCE_LIMIT else "lost_grasp"
+            message = status.message
+            if kind == "force_limit" and self._impact is not None and t - self._impact[0] < 1.0:
+                # The door stopped dead just before: that is what the force says.
+                kind, message = "blocked", (f"door blocked at {self._impact[1]:.0f} deg (estimated): it stopped dead "
+                                            f"(|F| rose {self._impact[2]:.0f} N in 20 ms) and the force reached the "
+                                            f"limit ({status.message})")
+            self._stop(T_world_hand, kind, message, t)
+            return self.T_hold, whole_body
+        try:
+            out = self.ctrl.update(T_world_hand[:3, 3], sample.tared_world, dt)  # filtered in there, no median
+        except ControlError as e:
+            self._stop(T_world_hand, "control", str(e), t)
+            return self.T_hold, whole_body
+        self.skill.last_output = out
+        self.travel += math.hypot(*(T_world_hand[:2, 3] - self._p_prev[:2]))
+        self._p_prev = T_world_hand[:3, 3].copy()
+        # The scale drops at once and recovers at 1/s: against a stiff constraint (a
+        # latched door: 27 kN/m) a scale that came straight back would lurch the hand in
+        # again and the force would ring around the limit.
+        # The governor stops the hand at 90 % of the limit: the rest is headroom for what
+        # the arm and the base are still carrying when it does.
+        scale = self._scale = min(force_governor(f_norm, 0.9 * self.skill.force_limit, margin=0.4), self._scale + dt)
+        rise2 = sample.rise + sample.rise_before
+        if sample.rise_before > 10.0 and rise2 > self.REFLEX_RISE and not self._arm_only:
+            # Two samples up, one after the other (a spike of the sensor is one sample): an impact.
+            # An impact (the leaf met something): the set-point runs a few mm ahead of the
+            # hand, and that lag alone would add ~100 N. Pull it back to where the hand is.
+            # A base backing away (whole-body) would keep loading the grasp: stop it; the
+            # arm-only IK keeps the hand where it is while the base comes to rest.
+            self.p_cmd = T_world_hand[:3, 3].copy()
+            scale = self._scale = 0.0
+            self._impact = (t, math.degrees(out.door_angle_est), rise2)
+            if whole_body:
+                self._arm_only, whole_body = True, False
+                self.events.append(f"impact: |F| rose {rise2:.0f} N in 20 ms; base stopped, arm only")
+        if scale < 0.25 and f_norm > 0.6 * self.skill.force_limit and not out.taring:
+            # Held back by the force (the door stopped moving): a person pushing it shut
+            # lets go; an obstacle or a latch does not.
+            self._stalled_since = t if self._stalled_since is None else self._stalled_since
+            if t - self._stalled_since >= self.skill.stall_s:
+                angle = math.degrees(out.door_angle_est)
+                if angle < 2.0:
+                    kind, msg = "stuck", (f"door does not give: {f_norm:.0f} N for {self.skill.stall_s:.0f} s "
+                                          f"at {angle:.1f} deg (estimated)")
+                else:
+                    kind, msg = "blocked", (f"door blocked at {angle:.0f} deg (estimated): it has not moved for "
+                                            f"{self.skill.stall_s:.0f} s under {f_norm:.0f} N")
+                self._stop(T_world_hand, kind, msg, t)
+                return self.T_hold, whole_body
+        else:
+            self._stalled_since = None
+        if self._arm_only and not self._following and self.T_hold is None and scale >= 0.9 \
+                and self.skill.base == "whole_body":
+            # The load is gone (a push that ended): the base takes part again, as a push
+            # door's does (the follow servo, arm-only IK). Not whole-body again: back in
+            # whole-body mode, the base-to-leaf collision rows the arm-only interval let
+            # come close kick the base away (152 N in a step, on a wide door at 81 deg).
+            self._following = True
+            self.events.append("load gone: the base follows the hand (arm-only IK)")
+        self.p_cmd = self.p_cmd + (out.v_ref * scale + self._yield(force, dt)) * dt
+        T = np.eye(4)
+        T[:3, :3] = _rotation(Z_WORLD, out.hand_yaw_world) @ self.R0
+        T[:3, 3] = self.p_cmd
+        tr = self.skill.trace
+        tr.t.append(t)
+        tr.p_hand.append(T_world_hand[:3, 3].copy())
+        tr.p_cmd.append(self.p_cmd.copy())
+        tr.p_hinge_est.append(out.p_hinge_est)
+        tr.v_ref.append(out.v_ref)
+        tr.v_ref_no_feedback.append(out.v_ref_no_feedback)
+        tr.f_radial.append(out.f_radial)
+        tr.force_norm.append(f_norm)
+        tr.door_angle_est.append(out.door_angle_est)
+        if out.door_angle_est >= self.skill.target_angle + self.skill.angle_margin:
+            need = self.skill.min_travel_frac * self.radius0 * self.skill.target_angle
+            if self.travel < need:
+                # The estimate jumped (the hand stuck, its chords too short to mean much),
+                # not the door: fail rather than report an open door.
+                self._stop(T_world_hand, "estimate", f"door angle estimate {math.degrees(out.door_angle_est):.0f} deg "
+                           f"but the hand travelled only {self.travel:.2f} m (< {need:.2f} m)", t)
+                return self.T_hold, whole_body
+            self.reached = True
+            self.t_reached = t
+            self._stop(T, None, None, t)
+        if self.skill.base == "follow" or (self._following and scale >= 0.5):
+            self._follow(T_world_hand)
+        elif self._following:
+            self.robot.command_base(0.0, 0.0)
+        return T, whole_body
+
+    def _follow(self, T_world_hand: np.ndarray) -> None:
+        """Base servo (no sideways motion) that keeps the hand between ``reach`` m
+        ahead of the base centre and within ``bearing_max`` rad of its heading: backs
+        off and turns as a pulled door comes, drives into the doorway behind a pushed
+        one. The arm-only IK sees the moving base at the next tick.
+
+        The bearing bound matters on pulled doors: the hand goes round the leaf's free
+        edge and ends up beside the base, not ahead of it. Backing off along the heading
+        alone (no bound) left the hand 0.5 m ahead and 0.75 m to the side on a 1.2 m
+        door, the elbow straight at 90 deg and the force limit tripped (67-83 N on
+        random rooms); turning the base once the bearing passes 40 deg keeps the arm
+        bent (peaks 13-47 N on the same rooms)."""
+        sk = self.skill
+        odo = self.robot.odometry()
+        c, s = math.cos(odo.yaw), math.sin(odo.yaw)
+        d = T_world_hand[:2, 3] - odo.xy
+        ahead, left = float(c * d[0] + s * d[1]), float(-s * d[0] + c * d[1])
+        lo, hi = sk.reach
+        v = sk.base_gain * (ahead - min(max(ahead, lo), hi))
+        bearing = math.atan2(left, max(ahead, 0.05))
+        w = sk.base_gain * (bearing - min(max(bearing, -sk.bearing_max), sk.bearing_max))
+        self.robot.command_base(max(-sk.base_speed, min(sk.base_speed, v)),
+                                max(-sk.base_turn_rate, min(sk.base_turn_rate, w)))
+
+
+class AdaptiveOpen(Skill):
+    """Open the door along the adaptive arc (thesis eq. 3-11, :mod:`dora_bt.control`).
+
+    The law runs inside the robot's control loop (``robot.run_hand_controller``, 100 Hz),
+    starting from the hand's pose after :class:`Unlatch` (``T_start``; else the
+    measured pose). Per tick: the raw ``force_world`` goes to the law (it tares itself
+    while the hand is held still for its first ``tare_samples`` ticks),
+    ``p_cmd += v_ref dt``, and the hand is turned about world z by the swept angle.
+    The lever stays pressed (the latch would snap back in below 0.5 deg).
+
+    How the base takes part (``base``):
+
+    * ``"auto"`` (default): ``"whole_body"`` for a pull door, ``"follow"`` for a push door.
+    * ``"whole_body"``: the robot's whole-body IK (:class:`dora_bt.world.motion.ArmIK`):
+      the posture target is the arm's posture at the start of the pull, the base's
+      velocity costs more than the arm's, the base keeps off the leaf (collision
+      avoidance) and the differential drive's no-sideways constraint holds. The base
+      moves as the hand's arc needs and the arm stays bent. On the 20 random rooms'
+      pull doors: peaks 8-35 N, final hinge error 1-2 mm (follow: 8-83 N, 1-26 mm).
+      Not for push doors: the base must pass the casing, and mink's collision
+      avoidance drops pairs of a body and its parent (the base's is the world, which
+      holds the casing), so the base cut the corner into it.
+    * ``"follow"``: arm-only IK, and a base servo along the base's heading
+      (:meth:`_OpenLaw._follow`) keeps the hand ``reach`` m ahead of the base, so the
+      base backs away from a pulled door and drives into the doorway behind a pushed
+      one, straight through the middle of it (:func:`standoff_base_pose`). The IK
+      sees the moving base at the next tick.
+    * ``"fixed"``: arm only; the arm runs out of reach or meets the leaf at 30-70 deg.
+
+    Success when the door angle estimated by the law (the hand's sweep about the
+    current hinge estimate) reaches ``target_angle + angle_margin`` (rad; 90 + 5 deg:
+    with a 30 % hinge offset the estimate still reads 2-4 deg high at 90 deg).
+    The force limit holds. The wrist's force is conditioned first
+    (:class:`dora_bt.control.WrenchConditioner`: tared in the sensor frame, single-sample
+    spikes rejected, a bias step tared away, a silent sensor noticed). The hand's speed
+    then scales down as |F| nears 90 % of the limit (:func:`dora_bt.control.force_governor`),
+    and above that the set-point gives way along the force. A latched door, an obstacle
+    or a person pushing back brings the hand to a stop below the limit, rather than
+    through it. An impact (|F| up 25 N over two samples, one after the other) stops the
+    base at once (whole-body motion resumes once the load is gone): a base backing away
+    at 0.1 m/s would otherwise keep loading the grasp for the 0.2 s it takes to stop.
+    On the force limit the fingers open from the control loop, before the Release skill
+    backs the hand off. A stop that lasts ``stall_s`` s is a fault: ``"stuck"`` below 2 deg
+    (estimated), ``"blocked"`` beyond. A person who lets go within ``stall_s`` lets the
+    opening resume.
+
+    Failure, after letting go (fingers open, hand backs off ``backoff`` m), when |F|
+    exceeds ``force_limit`` N for 30 ms, when the F/T sensor falls silent, when the fingers collapse below
+    ``lost_width`` m (lost grasp; reported within ``GraspMonitor.persist_s`` plus one
+    control tick), when the hinge estimate comes within ``min_radius`` of the hand
+    (``ControlError``), when the estimated angle reaches the goal while the hand has
+    travelled less than ``min_travel_frac`` of the initial radius times the goal angle
+    (``"estimate"``: a hinge estimate that jumped while the arm was stuck, e.g. on the
+    door casing, would otherwise report an open door) or after ``timeout`` s.
+
+    Grasp slip (hand vs the true grasp point, max over the pull): 0.3-1.7 mm on the
+    hinge-offset bench and the random rooms since the pads' contacts are stiff
+    (world.robot ``PAD_SOLREF``); before, the pads sank into the bar and the hand crept
+    5-11 mm on pull doors. On push doors the grasp yaw wedges the bar along its axis
+    (the palm meets it obliquely): see :func:`resolve_grasp_yaw`.
+
+    Logging attributes: ``last_output`` (the last :class:`ControlOutput`), ``trace``
+    (:class:`OpenTrace`, per control tick), ``door_angle_est`` (rad), ``fault_kind``
+    (``None``, ``"force_limit"``, ``"lost_grasp"``, ``"ft_silent"``, ``"stuck"``, ``"blocked"``,
+    ``"control"``, ``"estimate"``, ``"timeout"``), ``fault_time`` and ``t_pull_start`` (s,
+    robot time), ``peak_force_n`` (the largest conditioned |F| of any control tick, the
+    hold after a fault included) and ``events`` (what the force conditioning noticed).
+    """
+
+    name = "adaptive_open"
+
+    def __init__(self, target: DoorTarget, *, config: AdaptiveConfig = AdaptiveConfig(), force_limit: float = 80.0,
+                 target_angle: float = math.pi / 2, grasp_width: float | None = None,
+                 T_start: np.ndarray | None = None, backoff: float = 0.12, timeout: float = 40.0,
+                 base: str = "auto", reach: tuple[float, float] = (0.6, 0.95),
+                 bearing_max: float = math.radians(40.0),
+                 base_gain: float = 1.0, base_speed: float = 0.3, base_turn_rate: float = 0.2,
+                 lost_width: float = 0.006, angle_margin: float = math.radians(5.0),
+                 min_travel_frac: float = 0.6, stall_s: float = 3.0):
+        super().__init__()
+        self.stall_s = float(stall_s)
+        self.lost_width, self.angle_margin, self.min_travel_frac = lost_width, angle_margin, min_travel_frac
+        if base not in ("auto", "follow", "whole_body", "fixed"):
+            raise InvalidSpec("AdaptiveOpen", "base", base, "'auto', 'follow', 'whole_body' or 'fixed'")
+        if base == "auto":
+            base = "whole_body" if target.opens == "pull" else "follow"
+        self.base, self.reach, self.bearing_max = base, reach, bearing_max
+        self.base_gain, self.base_speed, self.base_turn_rate = base_gain, base_speed, base_turn_rate
+        if not force_limit > 0:
+            raise InvalidSpec("AdaptiveOpen", "force_limit", force_limit, "> 0 N")
+        self.target, self.config, self.force_limit = target, config, float(force_limit)
+        self.target_angle, self.grasp_width, self.T_start = float(target_angle), grasp_width, T_start
+        self.backoff, self.timeout = backoff, timeout
+        self.last_output: ControlOutput | None = None
+        self.trace = OpenTrace()
+        self.fault_kind: str | None = None
+        self.fault_time: float | None = None
+        self.t_pull_start: float | None = None
+        self._law: _OpenLaw | None = None
+        self._release: Release | None = None
+        self._fault_message = ""
+
+    @property
+    def door_angle_est(self) -> float:
+        return 0.0 if self.last_output is None else float(self.last_output.door_angle_est)
+
+    @property
+    def peak_force_n(self) -> float:
+        return 0.0 if self._law is None else self._law.peak_force
+
+    @property
+    def events(self) -> list[str]:
+        return [] if self._law is None else self._law.events
+
+    def _start(self, robot: Robot) -> None:
+        T0 = self.T_start if self.T_start is not None else robot.hand_pose()
+        width = self.grasp_width if self.grasp_width is not None else robot.gripper_width()
+        self.t_pull_start = robot.time
+        self._law = _OpenLaw(self, robot, np.asarray(T0, dtype=float), width)
+        robot.run_hand_controller(self._law)
+
+    def _poll(self, robot: Robot) -> SkillResult:
+        law = self._law
+        if self._release is not None:
+            r = self._release.poll(robot)
+            if r.status == RUNNING:
+                return SkillResult(RUNNING, f"adaptive_open: letting go after {self.fault_kind}: {r.message}")
+            return SkillResult(FAILURE, f"adaptive_open: {self.fault_text}; " + _let_go_text(r))
+        if law.fault is not None:
+            self.fault_kind, self._fault_message, self.fault_time = law.fault_kind, law.fault, law.fault_time
+            self._let_go(robot)
+            return SkillResult(RUNNING, f"adaptive_open: {self.fault_text}; letting go")
+        angle = math.degrees(self.door_angle_est)
+        if law.reached:
+            odo = robot.odometry()
+            if self.base == "whole_body" and (abs(odo.v) > 0.01 or abs(odo.omega) > 0.02) \
+                    and robot.time - law.t_reached < 1.0:
+                # the whole-body IK holds the hand while the base comes to rest; holding the
+                # arm's joints now would let the coasting base drag the hand
+                return SkillResult(RUNNING, f"adaptive_open: door at {angle:.1f} deg (estimated), base stopping")
+            robot.run_hand_controller(None)  # hold the pose reached
+            return SkillResult(SUCCESS, f"adaptive_open: door at {angle:.1f} deg (estimated) after "
+                                        f"{robot.time - self.t_pull_start:.1f} s")
+        if robot.time - self.t_start > self.timeout:
+            self.fault_kind, self._fault_message = "timeout", f"{self.timeout:.0f} s, door at {angle:.1f} deg"
+            self.fault_time = robot.time
+            law._stop(robot.hand_pose(), "timeout", self._fault_message, robot.time)
+            self._let_go(robot)
+            return SkillResult(RUNNING, "adaptive_open: timed out; letting go")
+        f = 0.0 if self.last_output is None else self.last_output.f_radial
+        return SkillResult(RUNNING, f"adaptive_open: {angle:.1f} deg (estimated), F_r {f:.1f} N")
+
+    # How each fault kind reads in a reason (the kinds whose message says it all have none).
+    FAULT_WORDS = {"force_limit": "force limit", "lost_grasp": "grasp lost", "control": "hinge estimate lost",
+                   "estimate": "door angle estimate unreliable", "timeout": "timed out"}
+
+    @property
+    def fault_text(self) -> str:
+        words = self.FAULT_WORDS.get(self.fault_kind)
+        return f"{words}: {self._fault_message}" if words else self._fault_message
+
+    def _let_go(self, robot: Robot) -> None:
+        self.timeout = self.timeout + 10.0  # the release has its own timeout
+        self._release = Release(backoff=self.backoff)
+        self._release.start(robot)
+
+    def abort(self, robot: Robot) -> None:
+        """Stop the pull where the hand is (the law is removed, the base stops); the
+        fingers stay closed on the handle."""
+        if self._law is not None:
+            self._law._stop(robot.hand_pose(), None, None, robot.time)
+        robot.stop()

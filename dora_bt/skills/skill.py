@@ -1,0 +1,125 @@
+"""The skill framework: non-blocking steps on the :class:`dora_bt.interface.Robot`.
+
+Each step of the motion is a :class:`Skill`: ``start(robot)`` commands it,
+``poll(robot)`` never blocks: it reads the robot, at most moves a persisting set-point
+along (the gripper's closing ramp, the lever's arc) and returns a :class:`SkillResult`
+(``"running"``, ``"success"`` or ``"failure"``); ``abort(robot)`` stops it safely.
+A py_trees behaviour maps ``initialise -> start``, ``update -> poll`` and
+``terminate(INVALID) -> abort``. Skills never see the simulator's ground truth:
+they get a :class:`DoorTarget` (filled from perception) and the robot's own sensors.
+
+:class:`MoveHand` (move the hand to a pose and settle), which the grasping steps build
+on, lives here too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InvalidSpec
+from ..interface import Robot
+
+RUNNING, SUCCESS, FAILURE = "running", "success", "failure"
+GRIPPER_OPEN = 0.11  # m, the RG2's full stroke (clipped by the robot anyway)
+
+
+@dataclass(frozen=True)
+class SkillResult:
+    """What one poll concluded: ``status`` is ``"running"``, ``"success"`` or ``"failure"``."""
+
+    status: str
+    message: str = ""
+
+    def __post_init__(self):
+        if self.status not in (RUNNING, SUCCESS, FAILURE):
+            raise InvalidSpec("SkillResult", "status", self.status, "'running', 'success' or 'failure'")
+
+    @property
+    def done(self) -> bool:
+        return self.status != RUNNING
+
+
+def _pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
+    """(translation m, rotation rad) between two poses."""
+    dp = float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]))
+    c = (np.trace(T_a[:3, :3].T @ T_b[:3, :3]) - 1) / 2
+    return dp, float(math.acos(max(-1.0, min(1.0, c))))
+
+
+class Skill:
+    """A non-blocking step of a manipulation task (see the module docstring).
+
+    Subclasses implement :meth:`_start` and :meth:`_poll`; ``timeout`` (s of robot
+    time) turns a step that never finishes into a failure (and aborts it).
+    """
+
+    name = "skill"
+    timeout: float = 20.0
+
+    def __init__(self):
+        self.t_start: float | None = None
+        self.result: SkillResult | None = None
+
+    def start(self, robot: Robot) -> None:
+        self.t_start = robot.time
+        self.result = SkillResult(RUNNING, "started")
+        self._start(robot)
+
+    def poll(self, robot: Robot) -> SkillResult:
+        if self.t_start is None:
+            raise InvalidSpec(type(self).__name__, "state", "not started", "start(robot) before poll(robot)")
+        if self.result is not None and self.result.done:
+            return self.result
+        result = self._poll(robot)
+        if result.status == RUNNING and robot.time - self.t_start > self.timeout:
+            self.abort(robot)
+            result = SkillResult(FAILURE, f"{self.name}: timed out after {self.timeout:.1f} s ({result.message})")
+        self.result = result
+        return result
+
+    def abort(self, robot: Robot) -> None:
+        """Stop the motion: the arm holds its commanded posture and the base stops."""
+        robot.stop()
+
+    def _start(self, robot: Robot) -> None:
+        raise NotImplementedError
+
+    def _poll(self, robot: Robot) -> SkillResult:
+        raise NotImplementedError
+
+
+class MoveHand(Skill):
+    """Move the hand to a fixed pose (rate-limited Cartesian set-point) and settle.
+
+    Success once the measured hand is within ``tol_m``/``tol_rad`` of the goal for
+    ``settle_s``; ``whole_body`` lets the base move too.
+    """
+
+    name = "move_hand"
+
+    def __init__(self, T_world_hand: np.ndarray, *, whole_body: bool = False, tol_m: float = 0.005,
+                 tol_rad: float = 0.03, settle_s: float = 0.1, timeout: float = 15.0):
+        super().__init__()
+        self.T_goal = np.asarray(T_world_hand, dtype=float).copy()
+        self.whole_body, self.tol_m, self.tol_rad, self.settle_s = whole_body, tol_m, tol_rad, settle_s
+        self.timeout = timeout
+        self._since: float | None = None
+
+    def _start(self, robot: Robot) -> None:
+        self._since = None
+        robot.command_hand(self.T_goal, whole_body=self.whole_body)
+
+    def _poll(self, robot: Robot) -> SkillResult:
+        dp, dr = _pose_error(robot.hand_pose(), self.T_goal)
+        msg = f"{self.name}: {dp * 1e3:.1f} mm, {math.degrees(dr):.1f} deg from the goal"
+        if dp <= self.tol_m and dr <= self.tol_rad:
+            if self._since is None:
+                self._since = robot.time
+            if robot.time - self._since >= self.settle_s - 1e-9:
+                return SkillResult(SUCCESS, msg)
+        else:
+            self._since = None
+        return SkillResult(RUNNING, msg)

@@ -1,0 +1,319 @@
+"""Pressing the lever down until the latch releases: :class:`Unlatch`, its
+press-and-feel run in the robot's 100 Hz loop.
+
+Lever kinematics. The bar turns about the spindle axis (the leaf normal). With
+``l`` the unit bar direction (spindle -> free end) and ``a = z_world x l``, a turn of
+``theta`` (free end down) moves the grasp point to
+``p_spindle + R_a(theta) (p_grasp - p_spindle)`` and turns the hand by the same
+``R_a(theta)``: the gripper rolls with the lever.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..control import WrenchConditioner, force_governor
+from ..errors import InvalidSpec
+from ..interface import Robot, Wrench
+from .grasping import Release, _let_go_text
+from .skill import FAILURE, RUNNING, SUCCESS, Skill, SkillResult
+from .target import Z_WORLD, DoorTarget, _rotation, resolve_grasp_yaw
+
+
+class Unlatch(Skill):
+    """Press the lever down along its arc until the door gives, feeling for the latch.
+
+    The lever's release angle is not known to the robot (DoorSpec's doors release
+    anywhere from 0.1 to 0.7 rad). The lever turns about the spindle axis, the gripper
+    rolling with it, inside the robot's 100 Hz loop (:class:`_UnlatchLaw`):
+
+    1. press to ``angle`` rad (at ``rate`` rad/s, slowing as the force nears ``press_force``);
+    2. test the door's give: with the lever held, move the hand ``give_travel`` m the way
+       the door opens (pull: towards the robot). A released door follows: the hand
+       travels the distance under a few N (the hinge's friction). A latched one does
+       not: the arm's stiffness turns a few mm into ``give_force`` N and the test stops;
+    3. no give: back to the pressed pose, press ``step`` rad further, test again, up to
+       ``max_angle`` or the lever's end stop, felt as the force reaching ``press_force``
+       before the press did.
+
+    Success once the door gave; the hand holds there (``T_pressed``), lever pressed.
+    Failure, after letting go and backing off, when the door does not give with the
+    lever at its stop or ``max_angle`` (``"latch did not release"``), when the lever's
+    spring alone would need more than ``press_force`` before any lever releases
+    (``"lever too stiff"``: the force grew with the press from the start, instead of
+    jumping at a stop), or when the F/T sensor falls silent. ``fault_kind`` names which:
+    ``"latched"``, ``"stiff_lever"``, ``"ft_silent"``.
+    """
+
+    name = "unlatch"
+
+    def __init__(self, target: DoorTarget, angle: float = 0.5, rate: float = 0.6, yaw: float | None = None,
+                 step: float = 0.15, max_angle: float = 1.3, press_force: float = 70.0, give_force: float = 30.0,
+                 give_travel: float = 0.02, give_speed: float = 0.02, backoff: float = 0.12, timeout: float = 20.0):
+        super().__init__()
+        if not 0 < angle <= max_angle:
+            raise InvalidSpec("Unlatch", "angle", angle, f"in (0, max_angle={max_angle}] rad")
+        for key, value in (("rate", rate), ("step", step), ("press_force", press_force), ("give_force", give_force),
+                           ("give_travel", give_travel), ("give_speed", give_speed)):
+            if not value > 0:
+                raise InvalidSpec("Unlatch", key, value, "> 0")
+        self.target, self.angle, self.rate, self.timeout = target, float(angle), float(rate), timeout
+        self.step, self.max_angle = float(step), float(max_angle)
+        self.press_force, self.give_force = float(press_force), float(give_force)
+        self.give_travel, self.give_speed, self.backoff = float(give_travel), float(give_speed), backoff
+        self.yaw = resolve_grasp_yaw(target, yaw)
+        self.T_grasp: np.ndarray | None = None
+        self.T_pressed: np.ndarray | None = None
+        self.fault_kind: str | None = None
+        self._law: _UnlatchLaw | None = None
+        self._release: Release | None = None
+
+    @property
+    def lever_angle_cmd(self) -> float:
+        return 0.0 if self._law is None else self._law.theta
+
+    @property
+    def peak_force_n(self) -> float:
+        return 0.0 if self._law is None else self._law.peak_force
+
+    @property
+    def events(self) -> list[str]:
+        return [] if self._law is None else self._law.events
+
+    def pose_at(self, theta: float, give: float = 0.0) -> np.ndarray:
+        """The hand with the lever turned down ``theta`` rad, moved ``give`` m the way the
+        door opens."""
+        tg = self.target
+        R = _rotation(self.spindle_axis, theta)
+        s = tg.spindle_world
+        T = np.eye(4)
+        T[:3, :3] = R @ self.T_grasp[:3, :3]
+        T[:3, 3] = s + R @ (self.T_grasp[:3, 3] - s) + give * tg.n_open_world
+        return T
+
+    @property
+    def spindle_axis(self) -> np.ndarray:
+        """The lever's axis of turn: horizontal, across the bar as measured (z x the bar's
+        direction), so that a positive angle takes the bar's free end down. (The door's
+        normal instead, better measured than the bar, changed the hand's roll at the start
+        of the opening enough to fail wide pull doors at 80 deg: 13 of 100 against 2.)"""
+        a = np.cross(Z_WORLD, self.target.lever_dir_world)
+        return a / np.linalg.norm(a)
+
+    def _start(self, robot: Robot) -> None:
+        # Start from the commanded grasp pose, not the measured one: the set-point is
+        # where the bar is believed to be, the measurement sags under the lever spring.
+        self.T_grasp = self.target.grasp_pose(self.yaw)
+        self.T_pressed = None
+        self.fault_kind, self._release = None, None
+        self._law = _UnlatchLaw(self, robot)
+        robot.run_hand_controller(self._law)
+
+    def _poll(self, robot: Robot) -> SkillResult:
+        law = self._law
+        if self._release is not None:
+            r = self._release.poll(robot)
+            if r.status == RUNNING:
+                return SkillResult(RUNNING, f"unlatch: letting go: {r.message}")
+            return SkillResult(FAILURE, f"unlatch: {law.fault}; " + _let_go_text(r))
+        if law.fault is not None:
+            self.fault_kind = law.fault_kind
+            self.timeout += 10.0  # the release has its own timeout
+            self._release = Release(backoff=self.backoff)
+            self._release.start(robot)
+            return SkillResult(RUNNING, f"unlatch: {law.fault}; letting go")
+        if law.gave:
+            self.T_pressed = law.T_goal.copy()
+            return SkillResult(SUCCESS, f"unlatch: the door gave {law.give_measured * 1e3:.0f} mm with the lever at "
+                                        f"{math.degrees(law.theta):.0f} deg ({law.tests} test(s))")
+        return SkillResult(RUNNING, f"unlatch: {law.phase}, lever at {math.degrees(law.theta):.0f} deg (cmd), "
+                                    f"|F| {law.f_norm:.0f} N")
+
+    def abort(self, robot: Robot) -> None:
+        if self._law is not None:
+            self._law.hold()
+        robot.stop()
+
+
+class _UnlatchLaw:
+    """:class:`Unlatch`'s press-and-feel, a HandController run in the robot's 100 Hz loop.
+
+    Phases: ``tare`` (hold still, capture the sensor's bias), ``press`` (turn the lever
+    to the current target angle), ``retare`` (hold, capture the load of the pressed
+    lever), ``test`` (move the way the door opens until it travelled ``give_travel`` or
+    the force reached ``give_force``), ``return`` (back to the pressed pose), ``hold``.
+    """
+
+    TARE_S = 0.1
+    NORM_CAP = 80.0  # N: whatever the direction, a press stops at this |F| (the mission's force limit)
+
+    def __init__(self, skill: Unlatch, robot: Robot):
+        self.skill, self.robot = skill, robot
+        self.theta, self.target_theta = 0.0, skill.angle
+        self.give, self.give_measured, self.tests = 0.0, 0.0, 0
+        self.phase, self._t_phase = "tare", robot.time
+        n = round(self.TARE_S * 100)
+        self.force = WrenchConditioner(tare_samples=n)  # tared at the grasp: the press's load
+        self.force_test = WrenchConditioner(tare_samples=n)  # tared before each test: the door's give
+        self.T_goal = skill.pose_at(0.0)
+        self.f_norm, self.peak_force = 0.0, 0.0
+        self.events: list[str] = []
+        self.fault: str | None = None
+        self.fault_kind: str | None = None
+        self.gave = False
+        self.at_stop = False
+        self._press: list[tuple[float, float]] = []  # (theta, |F|) of the press, from the start
+        self._comply = np.zeros(3)  # m, the set-point's way along the bar (_follow_the_bar)
+        self._p_test0: np.ndarray | None = None
+        self._scale = 1.0
+        self._over = 0
+
+    COMPLY = 0.0005  # m/(N s): the set-point gives way along the bar to the bar's pull
+
+    def _pose(self, theta: float, give: float = 0.0) -> np.ndarray:
+        T = self.skill.pose_at(theta, give)
+        T[:3, 3] += self._comply
+        return T
+
+    def _follow_the_bar(self, force: np.ndarray, dt: float) -> None:
+        """Comply along the bar: the lever turns about its own spindle, and where the
+        target puts it (half the measured bar length from the grasp) may be a few cm off
+        (a bar seen short, a grasp off its middle). Along the bar, the only force on a
+        hand that follows the true arc is the pads' grip; a hand on the wrong arc is
+        pulled along the bar by it, and follows."""
+        sk = self.skill
+        radial = sk.pose_at(self.theta)[:3, 3] - sk.target.spindle_world
+        radial -= (radial @ sk.spindle_axis) * sk.spindle_axis
+        norm = float(np.linalg.norm(radial))
+        if norm < 1e-6:
+            return
+        radial /= norm
+        self._comply = self._comply + self.COMPLY * dt * float(force @ radial) * radial
+        n = float(np.linalg.norm(self._comply))
+        if n > 0.04:  # a bar 4 cm from where it was seen is not this bar's geometry to fix
+            self._comply *= 0.04 / n
+
+    def hold(self) -> None:
+        self.phase = "hold"
+
+    def _fail(self, kind: str, message: str) -> None:
+        if self.fault is None:
+            self.fault_kind, self.fault = kind, message
+        self.phase = "hold"
+
+    def _enter(self, phase: str, t: float) -> None:
+        self.phase, self._t_phase = phase, t
+        if phase == "retare":
+            self.force_test = WrenchConditioner(tare_samples=round(self.TARE_S * 100))
+
+    def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
+        sk = self.skill
+        sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        test = self.force_test.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        f = self.f_norm = float(np.linalg.norm(sample.force_world))
+        if sample.event:
+            self.events.append(sample.event)
+        self.peak_force = max(self.peak_force, f)
+        if self.phase == "hold" or self.gave:
+            return self.T_goal, False
+        if self.phase != "tare":
+            self._follow_the_bar(sample.force_world, dt)
+        if sample.stale_s > self.force.silent_after:
+            self._fail("ft_silent", f"F/T sensor silent: no new reading for {sample.stale_s:.2f} s")
+            return self.T_goal, False
+        if self.phase in ("tare", "retare"):
+            if not (sample.taring if self.phase == "tare" else test.taring):
+                self._enter("press" if self.phase == "tare" else "test", t)
+                if self.phase == "test":
+                    self._p_test0 = T_world_hand[:3, 3].copy()
+                    self.give = 0.0
+                    self.tests += 1
+            return self.T_goal, False
+        if self.phase == "press":
+            # The lever's resistance: the force against the press's motion along the arc,
+            # from the tare at the grasp (the spring, then the stop). Whatever the hand
+            # leaves along the door's normal is not the lever's.
+            step = sk.pose_at(self.theta + 1e-3)[:3, 3] - sk.pose_at(self.theta)[:3, 3]
+            resist = float(-(sample.force_world @ step) / max(float(np.linalg.norm(step)), 1e-12))
+            self._over = self._over + 1 if (resist >= sk.press_force or f >= self.NORM_CAP) else 0
+            if self._over >= 2:
+                return self._felt_resistance(t)
+            scale = self._scale = min(force_governor(max(resist, f - 10.0), sk.press_force, margin=0.4),
+                                      self._scale + dt)
+            self.theta = min(self.target_theta, self.theta + sk.rate * scale * dt)
+            self._press.append((self.theta, resist))
+            self.T_goal = self._pose(self.theta)
+            if self.theta >= self.target_theta:
+                self._enter("retare", t)
+            return self.T_goal, False
+        if self.phase == "test":
+            # The door's resistance: the force against the motion, from the tare at the grasp
+            # (the lever's spring acts in the lever's plane, across it). Not the change since
+            # the press: a press can leave the hand pulling the leaf onto its stop, and the
+            # test's first millimetre relieves that preload, which is no resistance.
+            f = max(float(-(sample.force_world @ sk.target.n_open_world)),
+                    float(np.linalg.norm(test.force_world)) - 20.0)  # a preload's relief counts up to 20 N
+            travelled = float((T_world_hand[:3, 3] - self._p_test0) @ sk.target.n_open_world)
+            self.give_measured = travelled
+            if travelled >= sk.give_travel:
+                self.gave = True
+                self.events.append(f"the door gave {travelled * 1e3:.0f} mm with the lever at "
+                                   f"{math.degrees(self.theta):.0f} deg")
+                return self.T_goal, False
+            self._over = self._over + 1 if f >= sk.give_force else 0
+            if self._over >= 2 or f >= 1.5 * sk.give_force or self.give >= sk.give_travel + 0.015:
+                self.events.append(f"no give at lever {math.degrees(self.theta):.0f} deg: {travelled * 1e3:.1f} mm "
+                                   f"under {f:.0f} N")
+                self._over = 0
+                self._enter("return", t)
+                return self.T_goal, False
+            # Ramped up over 0.4 s: a heavy leaf (15 kg seen at the handle) pushed to speed in
+            # one step resists with its inertia (30 N), which is no latch.
+            ramp = min(1.0, (t - self._t_phase) / 0.4)
+            self.give += sk.give_speed * ramp * force_governor(f, sk.give_force, margin=0.5) * dt
+            self.T_goal = self._pose(self.theta, self.give)
+            return self.T_goal, False
+        if self.phase == "return":
+            # Back to the pressed pose, slowing as the force grows (a latch that re-engaged
+            # while the door was pushed holds it: pulling back against it loads the hand).
+            self.give = max(0.0, self.give - sk.give_speed * force_governor(f, self.NORM_CAP, margin=0.5) * dt)
+            self.T_goal = self._pose(self.theta, self.give)
+            if self.give == 0.0 and t - self._t_phase > 0.2:
+                if self.at_stop or self.theta >= sk.max_angle - 1e-9:
+                    where = "at its stop" if self.at_stop else f"to {math.degrees(sk.max_angle):.0f} deg"
+                    self._fail("latched", f"latch did not release: the lever is pressed {where} "
+                                          f"({math.degrees(self.theta):.0f} deg) and the door does not give")
+                else:
+                    self.target_theta = min(sk.max_angle, self.theta + sk.step)
+                    self._enter("press", t)
+            return self.T_goal, False
+        return self.T_goal, False
+
+    def _felt_resistance(self, t: float):
+        """The press met ``press_force``: the lever's stop, or a spring too stiff for the grip.
+
+        A stop is a knee: the force jumps in the last few degrees. A stiff spring's force
+        grows with the press from the start: extrapolated from the first 80 % of the
+        press, it would reach ``press_force`` within the press angle."""
+        sk = self.skill
+        thetas = np.array([p[0] for p in self._press]) if self._press else np.zeros(1)
+        forces = np.array([p[1] for p in self._press]) if self._press else np.zeros(1)
+        early = thetas <= 0.8 * self.theta
+        slope = float(forces[early][-1] / max(thetas[early][-1], 1e-3)) if early.any() and thetas[early][-1] > 0.02 \
+            else float("inf")
+        predicted = slope * self.theta
+        if predicted >= 0.6 * sk.press_force:
+            self._fail("stiff_lever", f"lever too stiff: {forces[-1]:.0f} N at {math.degrees(self.theta):.0f} deg "
+                                      f"of press, the force growing {slope * 0.0175:.1f} N/deg from the start, "
+                                      f"and the latch has not released")
+            return self.T_goal, False
+        self.at_stop = True
+        self.theta = max(0.0, self.theta - 0.05)  # ease off the stop before testing
+        self.target_theta = self.theta
+        self.T_goal = self._pose(self.theta)
+        self.events.append(f"lever at its stop at about {math.degrees(self.theta + 0.05):.0f} deg")
+        self._over = 0
+        self._enter("retare", t)
+        return self.T_goal, False

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..interface import RGBDFrame
 from .detection import Detection2D
-from .estimation import BLOCK, DEPTH_SIGMA_K, PlaneFrame, block_cloud, depth_sigma, ransac_plane, rectify
+from .planes import BLOCK, DEPTH_SIGMA_K, PlaneFrame, block_cloud, depth_sigma, ransac_plane, rectify
 
 
 @dataclass(frozen=True)

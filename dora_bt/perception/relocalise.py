@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..interface import RGBDFrame
-from .estimation import block_cloud, depth_sigma, ransac_plane
+from .planes import block_cloud, depth_sigma, ransac_plane
 
 
 @dataclass(frozen=True)

@@ -304,7 +304,7 @@ def test_ik_solves_the_qp_mink_solves():
     w.reset(base_pose=start_pose(w, Start(distance=1.0)))
     ik = w.ik
     rng = np.random.default_rng(0)
-    with_rows = 0
+    with_rows = arm_rows = 0
     for trial in range(200):
         q = w._q_for_ik()
         q[w._arm_qpos] += rng.normal(0.0, 0.4, 6)
@@ -314,11 +314,17 @@ def test_ik_solves_the_qp_mink_solves():
         c, s = np.cos(0.2 * rng.normal()), np.sin(0.2 * rng.normal())
         T[:3, :3] = T[:3, :3] @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
         whole_body = trial % 3 != 0
-        np.testing.assert_allclose(ik.solve(q, T, 0.01, whole_body), ik.solve_mink(q, T, 0.01, whole_body), atol=1e-7)
+        avoid = trial % 3 == 0 and trial % 2 == 0  # arm only, the arm's links kept off the leaf
+        np.testing.assert_allclose(ik.solve(q, T, 0.01, whole_body, avoid=avoid),
+                                   ik.solve_mink(q, T, 0.01, whole_body, avoid=avoid), atol=1e-7)
         if whole_body:
             _, h = ik.collision_limit.compute_qp_inequalities(ik.configuration, 0.01)
             with_rows += bool(np.isfinite(h).any())
+        elif avoid:
+            _, h = ik.arm_collision_limit.compute_qp_inequalities(ik.configuration, 0.01)
+            arm_rows += bool(np.isfinite(h).any())
     assert with_rows >= 5
+    assert arm_rows >= 1  # arm only, with the arm's collision rows in the QP
     w.close()
 
 

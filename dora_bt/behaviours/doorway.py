@@ -37,10 +37,9 @@ from py_trees.ports import PortInformation
 from ..control import ButterworthLowPass
 from ..navigation import PathFollower
 from ..perception import DoorEstimate
-from ..skills import door_opening as skills
+from .. import skills
+from ..skills.skill import GRIPPER_OPEN
 from .base import RobotBehaviour, Status, parameter
-
-GRIPPER_OPEN = skills.GRIPPER_OPEN
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -240,7 +239,7 @@ class PassThrough(RobotBehaviour):
         self.feedback_message = f"holding the door, {self._goal_s() - s:.2f} m to go"
         if done or s >= self._goal_s() - 0.03:
             self.robot.command_base(0.0, 0.0)
-            self._release = skills.Release(backoff=0.3)
+            self._release = skills.Release(backoff=0.15)
             self._release.start(self.robot)
             self._phase = "clearing"
             self.event(f"out of the leaf's swing ({s:.2f} m past the plane): letting go of the door")

@@ -253,7 +253,8 @@ class ArmIK:
         wxyz_xyz[4:] = T_world_hand[:3, 3]
         self.hand_task.transform_target_to_world = mink.SE3(wxyz_xyz=wxyz_xyz)
 
-    def solve_mink(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool) -> np.ndarray:
+    def solve_mink(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool,
+                   avoid: bool = False) -> np.ndarray:
         """:meth:`solve` as :func:`mink.solve_ik` poses and solves it, on all ``nv`` dofs
         with the frozen ones held by equality rows (the reference the tests compare with)."""
         q = self._clip(q)
@@ -267,6 +268,8 @@ class ArmIK:
             tasks.append(self._base_damping)
             if self.collision_limit is not None:
                 limits.append(self.collision_limit)
+        elif avoid and self.arm_collision_limit is not None:
+            limits.append(self.arm_collision_limit)
         return mink.solve_ik(
             self.configuration,
             tasks,

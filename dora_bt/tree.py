@@ -40,6 +40,7 @@ DORA_NODES = (
     "TurnInPlace",
     "BackUp",
     "DetectHandle",
+    "LookAtHandle",
     "Grasp",
     "Unlatch",
     "AdaptiveOpen",

@@ -218,6 +218,29 @@ class RemeasureIfAtEdge(_FrameCollector):
             self.robot.command_base(0.0, 0.0)
 
 
+GRASP_FROM_END = 0.03  # m, the grasp's distance from the bar's free end (at least its middle)
+
+
+def target_at_handle(handle, n_open, p_hinge, opens: str, initial_angle: float = 0.0) -> DoorTarget:
+    """The DoorTarget that grasps ``handle`` (a HandleEstimate). The grasp is towards the
+    bar's free end, as a hand does: the lever's spring needs less force there (0.7 rad of
+    a 3 N m/rad lever: 57 N at the middle of a 9 cm bar, 47 N 2 cm from its end), with the
+    pads (22 mm wide) still on the bar."""
+    length = float(np.clip(handle.length, 0.05, 0.3))
+    spindle = handle.grasp_point - handle.lever_direction * length / 2
+    grasp = spindle + handle.lever_direction * max(length / 2, length - GRASP_FROM_END)
+    return DoorTarget(
+        p_handle_world=grasp,
+        lever_dir_world=handle.lever_direction,
+        n_open_world=n_open,
+        p_hinge_world=p_hinge,
+        opens=opens,
+        handle_length=length,
+        p_spindle_world=spindle,
+        initial_angle=initial_angle,
+    )
+
+
 class DetectHandle(_FrameCollector):
     """From close up, measure the door again with its lever handle and hinge; SUCCESS
     with ``handle`` (HandleEstimate), ``hinge`` (point on the hinge axis, world) and
@@ -240,7 +263,6 @@ class DetectHandle(_FrameCollector):
     # beyond 40 deg is seen from the doorway too obliquely: 4 of 11 grasped in the ajar
     # campaign (every one of 13 below 40 deg opened).
     AJAR_MAX_DEG = {"pull": 75.0, "push": 40.0}
-    GRASP_FROM_END = 0.03  # m, the grasp's distance from the bar's free end (at least its middle)
 
     def initialise(self) -> None:
         self._reset_collection()
@@ -295,22 +317,7 @@ class DetectHandle(_FrameCollector):
             self.event(self.feedback_message)
             return Status.FAILURE
         n_open = n_view if door.opens == "pull" else -n_view
-        # Grasp towards the bar's free end, as a hand does: the lever's spring needs less
-        # force there (0.7 rad of a 3 N m/rad lever: 57 N at the middle of a 9 cm bar, 47 N
-        # 2 cm from its end), with the pads (22 mm wide) still on the bar.
-        length = float(np.clip(handle.length, 0.05, 0.3))
-        spindle = handle.grasp_point - handle.lever_direction * length / 2
-        grasp = spindle + handle.lever_direction * max(length / 2, length - self.GRASP_FROM_END)
-        target = DoorTarget(
-            p_handle_world=grasp,
-            lever_dir_world=handle.lever_direction,
-            n_open_world=n_open,
-            p_hinge_world=door.hinge_point,
-            opens=door.opens,
-            handle_length=length,
-            p_spindle_world=spindle,
-            initial_angle=initial_angle,
-        )
+        target = target_at_handle(handle, n_open, door.hinge_point, door.opens, initial_angle)
         self._set_output("handle", handle)
         self._set_output("hinge", door.hinge_point)
         self._set_output("target", target)
@@ -320,3 +327,140 @@ class DetectHandle(_FrameCollector):
             f"hinge {door.hinge_side}, door opens {door.opens}"
         )
         return Status.SUCCESS
+
+
+class LookAtHandle(RobotBehaviour):
+    """From the stand-off, look at the lever close up and grasp what is seen.
+
+    The hand moves (arm only) to where the wrist camera looks at the lever from ``distance``
+    m, straight along the door's normal or, where the arm cannot reach that, a little nearer
+    along the way from the base to the lever (at most 45 deg off the normal); ``frames``
+    frames are fused
+    (:func:`dora_bt.perception.estimate_handle`), and ``corrected`` is ``target`` with the
+    lever as seen from there: its grasp point, direction, length and spindle, and the
+    hinge moved along the face by as much as the lever's middle moved (the robot's frame
+    drifted on the way: wheel slip). :class:`DetectHandle` measured the lever from 2.5 m;
+    the wrist camera at the stand-off sees only the leaf. A lever not found, or found more
+    than ``max_shift`` m from where it was expected, leaves ``target`` as it was."""
+
+    INPUT_PORTS = {
+        "target": PortInformation(data_type=DoorTarget, description="DoorTarget to check"),
+        "door": PortInformation(data_type=perception.DoorEstimate, description="the DoorEstimate target came from"),
+        "distance": parameter(float, 0.42, "the camera's distance from the lever (m)"),
+        "frames": parameter(int, 3, "frames to fuse"),
+        "max_shift": parameter(float, 0.15, "a lever seen farther than this from the target's is not taken (m)"),
+    }
+    OUTPUT_PORTS = {
+        "corrected": PortInformation(data_type=DoorTarget, required=False, description="target, with the lever as seen close up"),
+    }
+
+    def initialise(self) -> None:
+        from .. import skills
+
+        self._target = self.input_or_none("target")
+        self._door = self.input_or_none("door")
+        self._frames_wanted = int(self.get_input("frames"))
+        self._distance = float(self.get_input("distance"))
+        self._max_shift = float(self.get_input("max_shift"))
+        self._seen: list = []
+        self._taken = 0
+        self._move = None
+        self._homing: float | None = None
+        self._corrected = None
+        if self._target is None or self._door is None:
+            return
+        t = self._target
+        middle = t.spindle_world + t.lever_dir_world * t.handle_length / 2
+        normal = -np.array([t.n_robot_world[0], t.n_robot_world[1], 0.0])
+        normal /= np.linalg.norm(normal)
+        # Along the way from the base to the lever, no more than 45 deg off the normal: the
+        # pull stand-off stands 45 deg off it, and straight along it the arm fell 7 cm short
+        # (the push stand-off, in the doorway, reaches only the straight look).
+        towards = np.array([*(middle[:2] - self.robot.odometry().xy), 0.0])
+        towards /= np.linalg.norm(towards)
+        if towards @ normal < np.cos(np.radians(45.0)):
+            side = towards - (towards @ normal) * normal
+            towards = normal + side / max(np.linalg.norm(side), 1e-9)
+            towards /= np.linalg.norm(towards)
+        frame = self.robot.rgbd()
+        T_cam_hand = np.linalg.inv(np.linalg.inv(self.robot.hand_pose()) @ frame.T_world_camera)
+        y = np.array([0.0, 0.0, -1.0])
+        self._looks = []
+        for z, distance in ((normal, self._distance), (towards, self._distance - 0.03), (towards, self._distance - 0.08)):
+            T_cam = np.eye(4)
+            T_cam[:3, :3] = np.column_stack([np.cross(y, z), y, z])
+            T_cam[:3, 3] = middle - z * distance
+            self._looks.append(T_cam @ T_cam_hand)
+        self._skills = skills
+        self._next_look()
+
+    def _next_look(self) -> bool:
+        if not self._looks:
+            return False
+        self._move = self._skills.MoveHand(self._looks.pop(0), tol_m=0.01, tol_rad=0.03, settle_s=0.2, timeout=5.0)
+        self._move.start(self.robot)
+        return True
+
+    def _keep(self, why: str) -> Status:
+        self.event(why)
+        return self._home(self._target)
+
+    def _home(self, corrected) -> Status:
+        """Back to the home posture before the grasp: the grasp's IK starting from the look
+        posture ended in another arm configuration, and 3 of 39 pulls then met the
+        wrist's limits near 80 deg."""
+        self._corrected = corrected
+        self._homing = self.robot.time
+        self.robot.command_arm_home()
+        return Status.RUNNING
+
+    def update(self) -> Status:
+        if self._target is None or self._door is None:
+            self.feedback_message = "no target or door on the blackboard"
+            return Status.FAILURE
+        if self._move is not None:
+            result = self._move.poll(self.robot)
+            if result.status == self._skills.RUNNING:
+                self.feedback_message = f"looking at the lever: {result.message}"
+                return Status.RUNNING
+            self._move = None
+            if result.status == self._skills.FAILURE:
+                if self._next_look():
+                    return Status.RUNNING
+                return self._keep(f"the arm could not look at the lever ({result.message}): target as measured")
+        if self._homing is not None:
+            moving = float(np.max(np.abs(self.robot.joint_state().velocity)))
+            if self.robot.time - self._homing < 0.3 or (moving > 0.02 and self.robot.time - self._homing < 6.0):
+                self.feedback_message = "arm going home"
+                return Status.RUNNING
+            self._set_output("corrected", self._corrected)
+            return Status.SUCCESS
+        frame = self.robot.rgbd()
+        self._taken += 1
+        handle = perception.estimate_handle(dataclasses.replace(frame, depth=fill_speckle_holes(frame.depth)), self._door)
+        if handle is not None:
+            self._seen.append(handle)
+        if self._taken < self._frames_wanted:
+            self.feedback_message = f"frame {self._taken}/{self._frames_wanted}"
+            return Status.RUNNING
+        if not self._seen:
+            return self._keep("lever not found close up: target as measured")
+        handle = perception.fuse_handle_estimates(self._seen).estimate
+        t = self._target
+        middle = t.spindle_world + t.lever_dir_world * t.handle_length / 2
+        shift = handle.grasp_point - middle
+        if np.linalg.norm(shift) > self._max_shift:
+            return self._keep(f"lever seen {np.linalg.norm(shift) * 100:.0f} cm from where it was measured: "
+                              f"not taken, target as measured")
+        n = np.array([t.n_open_world[0], t.n_open_world[1], 0.0])
+        along = np.cross([0.0, 0.0, 1.0], n / np.linalg.norm(n))
+        hinge = t.p_hinge_world + float(shift @ along) * along
+        corrected = target_at_handle(handle, t.n_open_world, hinge, t.opens, t.initial_angle)
+        self.event(f"lever close up: its middle {shift @ along * 1000:+.0f} mm along the door, "
+                   f"{shift[2] * 1000:+.0f} mm up, {shift @ n * 1000:+.0f} mm off the face from where it was "
+                   f"measured; {corrected.handle_length * 100:.1f} cm long (measured {t.handle_length * 100:.1f})")
+        return self._home(corrected)
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self._move is not None and self.robot is not None:
+            self._move.abort(self.robot)

@@ -3,6 +3,8 @@
 (headless Chromium), and ``--realtime``/``--pace``. Each run is a subprocess of the CLI."""
 
 import json
+import os
+import signal
 import shutil
 import socket
 import subprocess
@@ -101,8 +103,10 @@ def test_connect_streams_to_a_running_rerun_server(tmp_path):
     port = free_port()
     received = tmp_path / "received.rrd"
     rerun_cli = Path(sys.executable).parent / "rerun"  # the viewer rerun-sdk installs beside this Python
+    # Its own process group: `rerun` is a Python launcher whose child is the server; a
+    # terminate() of the launcher alone left the server running after the test.
     server = subprocess.Popen([str(rerun_cli), "--port", str(port), "--save", str(received)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         time.sleep(3)
         run = subprocess.run([*DORA, "run", "--connect", f"rerun+http://127.0.0.1:{port}/proxy", "--no-record",
@@ -110,7 +114,7 @@ def test_connect_streams_to_a_running_rerun_server(tmp_path):
         assert run.returncode == 1, run.stderr  # TIME_LIMIT
         time.sleep(2)
     finally:
-        server.terminate()
+        os.killpg(server.pid, signal.SIGTERM)
         server.wait(timeout=30)
     assert received.is_file()
     entities = {str(chunk.entity_path) for chunk in rr.chunk.RrdReader(str(received)).stream()}

@@ -336,10 +336,10 @@ class LookAtHandle(RobotBehaviour):
     m, straight along the door's normal or, where the arm cannot reach that, a little nearer
     along the way from the base to the lever (at most 45 deg off the normal); ``frames``
     frames are fused
-    (:func:`dora_bt.perception.estimate_handle`), and ``corrected`` is ``target`` with the
-    lever as seen from there: its grasp point, direction, length and spindle, and the
-    hinge moved along the face by as much as the lever's middle moved (the robot's frame
-    drifted on the way: wheel slip). :class:`DetectHandle` measured the lever from 2.5 m;
+    (:func:`dora_bt.perception.estimate_handle`), and ``corrected`` is ``target`` moved by
+    as much as the lever's middle moved from where it was measured (the robot's frame
+    drifted on the way: wheel slip; or the view from afar put the bar off the face). The hand then goes back to where it was.
+    :class:`DetectHandle` measured the lever from 2.5 m;
     the wrist camera at the stand-off sees only the leaf. A lever not found, or found more
     than ``max_shift`` m from where it was expected, leaves ``target`` as it was."""
 
@@ -383,7 +383,8 @@ class LookAtHandle(RobotBehaviour):
             towards = normal + side / max(np.linalg.norm(side), 1e-9)
             towards /= np.linalg.norm(towards)
         frame = self.robot.rgbd()
-        T_cam_hand = np.linalg.inv(np.linalg.inv(self.robot.hand_pose()) @ frame.T_world_camera)
+        self._T_before = self.robot.hand_pose()
+        T_cam_hand = np.linalg.inv(np.linalg.inv(self._T_before) @ frame.T_world_camera)
         y = np.array([0.0, 0.0, -1.0])
         self._looks = []
         for z, distance in ((normal, self._distance), (towards, self._distance - 0.03), (towards, self._distance - 0.08)):
@@ -406,19 +407,21 @@ class LookAtHandle(RobotBehaviour):
         return self._home(self._target)
 
     def _home(self, corrected) -> Status:
-        """Back to the home posture before the grasp: the grasp's IK starting from the look
-        posture ended in another arm configuration, and 3 of 39 pulls then met the
-        wrist's limits near 80 deg."""
+        """Back to the hand's pose before the look (arm only), so that the grasp starts
+        from the posture it would have started from. (Not command_arm_home: in the
+        joint-space move home, 18 of the first 131 clean episodes' pulls then tripped the
+        force limit near 80 deg.)"""
         self._corrected = corrected
+        self._move = self._skills.MoveHand(self._T_before, tol_m=0.01, tol_rad=0.03, settle_s=0.1, timeout=5.0)
+        self._move.start(self.robot)
         self._homing = self.robot.time
-        self.robot.command_arm_home()
         return Status.RUNNING
 
     def update(self) -> Status:
         if self._target is None or self._door is None:
             self.feedback_message = "no target or door on the blackboard"
             return Status.FAILURE
-        if self._move is not None:
+        if self._move is not None and self._homing is None:
             result = self._move.poll(self.robot)
             if result.status == self._skills.RUNNING:
                 self.feedback_message = f"looking at the lever: {result.message}"
@@ -429,10 +432,11 @@ class LookAtHandle(RobotBehaviour):
                     return Status.RUNNING
                 return self._keep(f"the arm could not look at the lever ({result.message}): target as measured")
         if self._homing is not None:
-            moving = float(np.max(np.abs(self.robot.joint_state().velocity)))
-            if self.robot.time - self._homing < 0.3 or (moving > 0.02 and self.robot.time - self._homing < 6.0):
-                self.feedback_message = "arm going home"
+            result = self._move.poll(self.robot)
+            if result.status == self._skills.RUNNING:
+                self.feedback_message = f"hand back to where it was: {result.message}"
                 return Status.RUNNING
+            self._move = None
             self._set_output("corrected", self._corrected)
             return Status.SUCCESS
         frame = self.robot.rgbd()
@@ -453,12 +457,18 @@ class LookAtHandle(RobotBehaviour):
             return self._keep(f"lever seen {np.linalg.norm(shift) * 100:.0f} cm from where it was measured: "
                               f"not taken, target as measured")
         n = np.array([t.n_open_world[0], t.n_open_world[1], 0.0])
-        along = np.cross([0.0, 0.0, 1.0], n / np.linalg.norm(n))
-        hinge = t.p_hinge_world + float(shift @ along) * along
-        corrected = target_at_handle(handle, t.n_open_world, hinge, t.opens, t.initial_angle)
+        n /= np.linalg.norm(n)
+        along = np.cross([0.0, 0.0, 1.0], n)
+        # The target moves by as much as the lever's middle did; its length and direction
+        # stay as measured from afar. Taken from the close, oblique view of the pull
+        # stand-off, they made 5 of the first 131 clean pulls trip the force limit near
+        # 80 deg, which open with the target merely moved.
+        T = np.eye(4)
+        T[:3, 3] = shift
+        corrected = t.moved(T)
         self.event(f"lever close up: its middle {shift @ along * 1000:+.0f} mm along the door, "
                    f"{shift[2] * 1000:+.0f} mm up, {shift @ n * 1000:+.0f} mm off the face from where it was "
-                   f"measured; {corrected.handle_length * 100:.1f} cm long (measured {t.handle_length * 100:.1f})")
+                   f"measured (seen {handle.length * 100:.1f} cm long, measured {t.handle_length * 100:.1f})")
         return self._home(corrected)
 
     def terminate(self, new_status: Status) -> None:

@@ -77,7 +77,7 @@ def test_btcpp_instantiates_and_ticks_it(model):
 
     tree = factory_with(model, on_tick).create_tree_from_text(xml)
     assert tree.tick_once() == bt.NodeStatus.SUCCESS
-    assert ticked == ["DetectDoor", "RemeasureIfAtEdge", "NavigateToDoor", "DetectHandle", "ApproachHandle", "LookAtHandle",
+    assert ticked == ["DetectDoor", "RemeasureIfAtEdge", "NavigateToDoor", "DetectHandle", "ApproachHandle",
                       "Grasp", "Unlatch", "AdaptiveOpen", "ReleaseHandle"]
 
 
@@ -90,7 +90,7 @@ def test_the_mission_structure_runs_as_in_btcpp(model):
 
     scripts = {
         "DetectDoor": "RRFRRS", "SearchTurn": "RRS", "RemeasureIfAtEdge": "RS", "NavigateToDoor": "RRS",
-        "DetectHandle": "RS", "ApproachHandle": "RS", "LookAtHandle": "RRS", "Grasp": "RFRS", "Unlatch": "RS", "AdaptiveOpen": "RRFRRS",
+        "DetectHandle": "RS", "ApproachHandle": "RS", "Grasp": "RFRS", "Unlatch": "RS", "AdaptiveOpen": "RRFRRS",
         "GraspWasLost": "S", "BackToDoor": "RS", "ReleaseHandle": "RS", "StepBack": "S",
     }
     xml, _ = stripped_tree(model)

@@ -51,17 +51,14 @@
     </RetryUntilSuccessful>
   </BehaviorTree>
 
-  <!-- Re-detect from close up, stand off in front of the handle, look at the lever close up,
-       grasp (retry a miss), unlatch, open with the adaptive law. AdaptiveOpen stops safely on
-       the force limit. -->
+  <!-- Re-detect from close up, stand off in front of the handle, grasp (retry a miss),
+       unlatch, open with the adaptive law. AdaptiveOpen stops safely on the force limit. -->
   <BehaviorTree ID="GraspAndOpen">
     <Sequence name="GraspAndOpenSteps">
       <DetectHandle name="DetectHandle" frames="3" door="{door}" handle="{handle}" hinge="{hinge}" target="{target}"
                     measured="{door_close}"/>
       <!-- On arrival, the door's face is measured again: wheels that slipped on the way show. -->
       <NavigateToHandle name="ApproachHandle" target="{target}" door="{door_close}" corrected="{target}"/>
-      <!-- From the stand-off, the wrist camera looks at the lever close up: grasp what it sees. -->
-      <LookAtHandle name="LookAtHandle" target="{target}" door="{door_close}" corrected="{target}"/>
       <RetryUntilSuccessful name="RetryGrasp" num_attempts="2">
         <Grasp name="Grasp" target="{target}"/>
       </RetryUntilSuccessful>

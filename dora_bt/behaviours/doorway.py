@@ -51,8 +51,11 @@ class HoldDoor:
     """A hand controller (:class:`dora_bt.interface.HandController`, run in the robot's
     100 Hz loop) that holds the hand where it is and gives way to the force on it: the
     set-point moves ``gain`` m/s per N along the filtered, tared force, at most
-    ``max_give`` m from the hold. A stiff hold against a leaf that the moving base drags
-    the hand along loads the hinge radially: 60-91 N on 4 of 11 random push doors."""
+    ``max_give`` m from the hold, but not across the leaf (``across``: there the force
+    is the closer's). The hand lags its set-point while the base moves under the arm; the
+    give keeps that lag from loading the hinge along the leaf. (Of the 4 of 11 random
+    push doors a stiff hold lost at 82-91 N, the traced ones were the upper arm meeting
+    the leaf: ``avoid_collisions`` answers those; the give alone was not measured.)"""
 
     avoid_collisions = True  # the arm-only IK keeps the arm's links off the leaf the base passes
 

@@ -1,4 +1,6 @@
-"""``dora-bt bench hinge-offset``: thesis Table 3 (4.2.1) on a 0.9 m latched lever door.
+"""``dora-bt bench hinge-offset``: the hinge-offset test of thesis 4.2.1, on a 0.9 m
+latched lever door (``--object door``, the default) or on the thesis's own box lid
+(``--object lid``: its Table 3 grid, printed beside the thesis's results).
 
 The robot's base is parked at :func:`dora_bt.skills.standoff_base_pose` of the *true*
 door (no perception here) and the whole skill sequence runs (approach, grasp,

@@ -66,9 +66,9 @@ def test_btcpp_verifies_the_file_as_it_is(model):
     assert set(factory.registered_behavior_trees()) == {"OpenDoor", "SearchByTurning", "GraspAndOpen"}
 
 
-def test_btcpp_instantiates_and_ticks_it(model):
-    xml, dora_elements = stripped_tree(model)
-    assert len(dora_elements) >= 10
+def tick_once_in_btcpp(model, xml) -> list[str]:
+    """BehaviorTree.CPP ticks the stripped tree once, every dora-bt node succeeding; the
+    names of the nodes it ticked, in order."""
     ticked = []
 
     def on_tick(node):
@@ -77,6 +77,13 @@ def test_btcpp_instantiates_and_ticks_it(model):
 
     tree = factory_with(model, on_tick).create_tree_from_text(xml)
     assert tree.tick_once() == bt.NodeStatus.SUCCESS
+    return ticked
+
+
+def test_btcpp_instantiates_and_ticks_it(model):
+    xml, dora_elements = stripped_tree(model)
+    assert len(dora_elements) >= 10
+    ticked = tick_once_in_btcpp(model, xml)
     assert ticked == ["DetectDoor", "RemeasureIfAtEdge", "NavigateToDoor", "DetectHandle", "ApproachHandle",
                       "Grasp", "Unlatch", "AdaptiveOpen", "ReleaseHandle"]
 
@@ -116,12 +123,4 @@ def test_btcpp_verifies_instantiates_and_ticks_open_and_pass(model):
     assert set(factory.registered_behavior_trees()) == {"OpenAndPass", "SearchByTurning", "GraspAndOpen"}
     xml, dora_elements = stripped_tree(model, path)
     assert ("PassThrough", "PassThrough") in dora_elements
-    ticked = []
-
-    def on_tick(node):
-        ticked.append(node.name())
-        return bt.NodeStatus.SUCCESS
-
-    tree = factory_with(model, on_tick).create_tree_from_text(xml)
-    assert tree.tick_once() == bt.NodeStatus.SUCCESS
-    assert ticked[-2:] == ["AdaptiveOpen", "PassThrough"]
+    assert tick_once_in_btcpp(model, xml)[-2:] == ["AdaptiveOpen", "PassThrough"]

@@ -215,30 +215,26 @@ class ArmIK:
         gain = self._config_gain  # unlimited dofs have infinite q_min/q_max
         upper = np.minimum(qp.v_max * dt, gain * (qp.q_max - qd))
         lower = np.maximum(-qp.v_max * dt, -gain * (qd - qp.q_min))
-        if not whole_body and not (avoid and self.arm_collision_limit is not None):
-            x, _, exitflag, _ = daqp.solve(H, c, qp.no_rows, upper, lower, qp.box_sense)
-        elif not whole_body:
-            G, h = self.arm_collision_limit.compute_qp_inequalities(cfg, dt)
-            active = np.isfinite(h)
-            A = G[active][:, qp.dofs] if active.any() else qp.no_rows
-            bupper = np.concatenate([upper, h[active]])
-            blower = np.concatenate([lower, np.full(A.shape[0], -1e30)])
-            x, _, exitflag, _ = daqp.solve(H, c, A, bupper, blower, np.zeros(len(bupper), dtype=np.intc))
-        else:
-            rows, row_upper = [], []
-            if self.collision_limit is not None:
-                G, h = self.collision_limit.compute_qp_inequalities(cfg, dt)
-                active = np.isfinite(h)  # the pairs out of range give no row
-                if active.any():
-                    rows.append(G[active][:, qp.dofs])
-                    row_upper.append(h[active])
+        rows, row_upper = [], []
+        limit = self.collision_limit if whole_body else self.arm_collision_limit if avoid else None
+        if limit is not None:
+            G, h = limit.compute_qp_inequalities(cfg, dt)
+            active = np.isfinite(h)  # the pairs out of range give no row
+            if active.any():
+                rows.append(G[active][:, qp.dofs])
+                row_upper.append(h[active])
+        if whole_body:
             rows.append(self._no_sideways.compute_jacobian(cfg)[:, qp.dofs])
             row_upper.append(np.zeros(1))
+        if not rows:
+            x, _, exitflag, _ = daqp.solve(H, c, qp.no_rows, upper, lower, qp.box_sense)
+        else:
             A = np.vstack(rows)
             bupper = np.concatenate([upper] + row_upper)
             blower = np.concatenate([lower, np.full(A.shape[0], -1e30)])
             sense = np.zeros(len(bupper), dtype=np.intc)
-            sense[-1] = 5  # daqp: the no-sideways row is an equality (as qpsolvers passes one)
+            if whole_body:
+                sense[-1] = 5  # daqp: the no-sideways row is an equality (as qpsolvers passes one)
             x, _, exitflag, _ = daqp.solve(H, c, A, bupper, blower, sense)
         if exitflag <= 0:
             raise mink.NoSolutionFound("daqp")

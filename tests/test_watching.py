@@ -155,20 +155,34 @@ def test_serve_web_shows_the_mission_in_a_browser(tmp_path):
             page = browser.new_page(viewport={"width": 1600, "height": 1000})
             page.on("console", lambda message: logs.append(message.text))
             page.goto(url)
-            page.wait_for_timeout(30000)
+            # The viewer (WebAssembly on a software GPU) takes 20-60 s to draw on a busy
+            # 2-core machine: look every 5 s, for up to 120 s (a fixed 30 s wait failed
+            # in a full suite run).
             shot = tmp_path / "web.png"
-            page.screenshot(path=str(shot))
+            green = 0.0
+            deadline = time.monotonic() + 120
+            page.wait_for_timeout(20000)
+            while True:
+                page.screenshot(path=str(shot))
+                green = _green_fraction(shot)
+                if green > 0.005 or time.monotonic() > deadline:
+                    break
+                page.wait_for_timeout(5000)
             browser.close()
     finally:
         run.terminate()
         run.wait(timeout=30)
     assert not [line for line in logs if "Data source failed" in line], logs[-5:]
+    assert green > 0.005, f"the page shows no recording (green fraction {green:.4f})"
+
+
+def _green_fraction(png) -> float:
+    """The share of clearly green pixels: the node lanes' SUCCESS and the tree's colours."""
     import cv2
 
-    image = cv2.imread(str(shot))
+    image = cv2.imread(str(png))
     b, g, r = (image[..., k].astype(int) for k in range(3))
-    green = np.mean((g > r + 40) & (g > b + 40))  # the node lanes' SUCCESS and the tree's colours
-    assert green > 0.005, f"the page shows no recording (green fraction {green:.4f})"
+    return float(np.mean((g > r + 40) & (g > b + 40)))
 
 
 def test_watch_reruns_from_a_checkpoint_and_keeps_the_last_good_tree(tmp_path):

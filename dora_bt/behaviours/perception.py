@@ -349,7 +349,8 @@ class LookAtHandle(RobotBehaviour):
     odometry drifts. Measured on the same episodes: 8 of 10 wheel-slip failures of the
     fault campaign and 4 of 7 clean push-door Unlatch failures open with it; but on the
     clean campaign the look's arm motion alone (the target kept) made marginal pulls trip
-    the force limit near 80 deg: 6 of the first 76 episodes failed against 1 without it."""
+    the force limit near 80 deg: 6 of the first 76 episodes failed (5 of them pulls),
+    against 2 without it."""
 
     INPUT_PORTS = {
         "target": PortInformation(data_type=DoorTarget, description="DoorTarget to check"),
@@ -473,8 +474,8 @@ class LookAtHandle(RobotBehaviour):
         # stand-off, they made 5 of the first 131 clean pulls trip the force limit near
         # 80 deg, which open with the target merely moved.
         if t.opens == "pull" and np.linalg.norm(shift) < self.PULL_APPLY_M:
-            # A pull door's grasp from afar is good (980 of 1000 clean episodes opened): a
-            # few mm of close-up, oblique correction made 6 of the first 76 fail near 80 deg.
+            # A pull door's grasp from afar is good (980 of 1000 clean episodes opened); with
+            # the look's few mm of correction, 5 of the first 76 failed near 80 deg.
             return self._keep(f"lever close up within {np.linalg.norm(shift) * 1000:.0f} mm of where it was measured "
                               f"(pull door): target as measured")
         T = np.eye(4)

@@ -7,6 +7,7 @@ simulator's truth.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -154,6 +155,40 @@ def test_a_lever_that_releases_late_is_pressed_further_until_the_door_gives(door
     assert unlatch.lever_angle_cmd >= 0.7 and unlatch._law.tests >= 2
     assert peak_deg >= 90.0
     assert max(unlatch.peak_force_n, seq.skill("adaptive_open").peak_force_n) <= 88.0
+
+
+# Two episodes of the clean campaign (commit 6c680d6's 1000, episodes 256 and 904), as its
+# report printed them, rounded. Both failed in Unlatch with the latch released:
+UNLATCH_CASES = {
+    # a stiff spring (4.9 N m/rad) whose latch frees at 6 deg, pressed to its stop, 70 N,
+    # before any test: "lever too stiff"
+    "stiff-lever-released-early": "--seed 1156586168 --start=1.5840,-0.9811,-0.9075 --door width=1.0094 "
+    "--door height=1.9874 --door thickness=0.0560 --door mass=26.0041 --door hinge=left --door opens=push "
+    "--door handle_height=0.9135 --door handle_length=0.1291 --door damping=4.9104 --door friction=9.0179 "
+    "--door closer=2.8531 --door release_angle=0.1069 --door lever_stiffness=4.9093 "
+    "--look wall=0.7057,0.7444,0.7242 --look casing=0.8138,0.9239,0.7058 --look leaf=0.4060,0.3326,0.4168 "
+    "--look handle=0.2186,0.4624,0.4652 --noise depth_k=0.0126",
+    # a stiff, damped door (9.2 N m friction) that releases at 40 deg: tested at the stop
+    # against the hand's settling after easing off it, "latch did not release"
+    "slow-door-at-the-stop": "--seed 313195680 --start=2.7259,1.4557,-2.5890 --door width=0.8007 "
+    "--door height=2.0730 --door thickness=0.0498 --door mass=22.1434 --door hinge=right --door opens=push "
+    "--door handle_height=1.1910 --door handle_length=0.1353 --door damping=44.7538 --door friction=9.2288 "
+    "--door closer=5.1416 --door release_angle=0.6989 --door lever_stiffness=1.6559 "
+    "--look wall=0.8218,0.9163,0.9174 --look casing=0.7793,0.6888,0.5312 --look leaf=0.5570,0.7314,0.3982 "
+    "--look handle=0.4048,0.5143,0.7116 --noise depth_k=0.0087",
+}
+
+
+@pytest.mark.parametrize("case", sorted(UNLATCH_CASES))
+def test_unlatch_tests_the_door_before_it_blames_the_lever(case, capsys):
+    from dora_bt import cli
+
+    argv = ["run", "--scene", "random", *UNLATCH_CASES[case].split(), "--no-record", "--json"]
+    assert cli.main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["door_angle_deg"] >= 90.0
+    assert out["peak_force_n"] <= 88.0
 
 
 @pytest.mark.parametrize("fault, kind, words", [

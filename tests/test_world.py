@@ -140,6 +140,23 @@ def test_latched_door_holds_a_50N_pull_and_swings_once_unlatched():
     assert np.rad2deg(w.truth.door().angle) > 5.0
 
 
+@pytest.mark.parametrize("stiffness", [0.2, 0.5, 5.0])
+def test_a_lever_rests_level_on_its_spring_whatever_its_stiffness(stiffness):
+    """The return spring carries the lever's weight: a soft one (0.2 N m/rad, the bottom
+    of DoorSpec's range) let the bars hang 25 deg, past many doors' release angle, and
+    the door stood unlatched before the robot touched it."""
+    door = DoorSpec(lever_stiffness=stiffness, release_angle=0.1, handle_length=0.18)
+    w = World(build_scene("workshop", door=door), noise=SensorNoise.off())
+    w.step(2.0)
+    assert np.rad2deg(w.truth.door().lever_angle) < 1.0
+    assert w.truth.door().latch_engaged
+    # and it still turns with the stiffness it has: a 2 N m press takes it past release
+    lever_dof = w.model.jnt_dofadr[w.model.joint(w.scene.door.lever_joint).id]
+    w.data.qfrc_applied[lever_dof] = 2.0 + 0.3 * stiffness
+    w.step(1.0)
+    assert not w.truth.door().latch_engaged
+
+
 def test_a_latch_that_snaps_back_catches_the_leaf_where_it_stands():
     """A lever let go while the leaf has given a few mm: the bolt catches the leaf there (the
     strike's play), it does not pull it shut in one step; and a checkpoint keeps where."""

@@ -43,7 +43,8 @@ class Unlatch(Skill):
     lever at its stop or ``max_angle`` (``"latch did not release"``), when the lever's
     spring alone would need more than ``press_force`` before any lever releases
     (``"lever too stiff"``: the force grew with the press from the start, instead of
-    jumping at a stop), or when the F/T sensor falls silent. ``fault_kind`` names which:
+    jumping at a stop, and the door does not give at the angle reached: a stiff lever
+    may have released its latch on the way), or when the F/T sensor falls silent. ``fault_kind`` names which:
     ``"latched"``, ``"stiff_lever"``, ``"ft_silent"``.
     """
 
@@ -147,6 +148,10 @@ class _UnlatchLaw:
     """
 
     TARE_S = 0.1
+    # s: a retare waits this long for the arm to come to rest first. Taring while the
+    # hand still settled from easing off a stop (3 deg in one step) left the test
+    # reading the settling as 30-45 N of resistance on doors that had released.
+    SETTLE_S = 0.3
     NORM_CAP = 80.0  # N: whatever the direction, a press stops at this |F| (the mission's force limit)
 
     def __init__(self, skill: Unlatch, robot: Robot):
@@ -164,6 +169,7 @@ class _UnlatchLaw:
         self.fault_kind: str | None = None
         self.gave = False
         self.at_stop = False
+        self._stiff: str | None = None  # the "lever too stiff" failure, if the test finds no give
         self._press: list[tuple[float, float]] = []  # (theta, |F|) of the press, from the start
         self._comply = np.zeros(3)  # m, the set-point's way along the bar (_follow_the_bar)
         self._p_test0: np.ndarray | None = None
@@ -218,10 +224,13 @@ class _UnlatchLaw:
         self.peak_force = max(self.peak_force, f)
         if self.phase == "hold" or self.gave:
             return self.T_goal, False
-        if self.phase != "tare":
+        if self.phase not in ("tare", "retare"):  # a tare holds the set-point still
             self._follow_the_bar(sample.force_world, dt)
         if sample.stale_s > self.force.silent_after:
             self._fail("ft_silent", f"F/T sensor silent: no new reading for {sample.stale_s:.2f} s")
+            return self.T_goal, False
+        if self.phase == "retare" and t - self._t_phase < self.SETTLE_S:
+            self.force_test = WrenchConditioner(tare_samples=round(self.TARE_S * 100))
             return self.T_goal, False
         if self.phase in ("tare", "retare"):
             if not (sample.taring if self.phase == "tare" else test.taring):
@@ -281,7 +290,9 @@ class _UnlatchLaw:
             self.give = max(0.0, self.give - sk.give_speed * force_governor(f, self.NORM_CAP, margin=0.5) * dt)
             self.T_goal = self._pose(self.theta, self.give)
             if self.give == 0.0 and t - self._t_phase > 0.2:
-                if self.at_stop or self.theta >= sk.max_angle - 1e-9:
+                if self._stiff is not None:
+                    self._fail("stiff_lever", self._stiff)
+                elif self.at_stop or self.theta >= sk.max_angle - 1e-9:
                     where = "at its stop" if self.at_stop else f"to {math.degrees(sk.max_angle):.0f} deg"
                     self._fail("latched", f"latch did not release: the lever is pressed {where} "
                                           f"({math.degrees(self.theta):.0f} deg) and the door does not give")
@@ -305,15 +316,18 @@ class _UnlatchLaw:
             else float("inf")
         predicted = slope * self.theta
         if predicted >= 0.6 * sk.press_force:
-            self._fail("stiff_lever", f"lever too stiff: {forces[-1]:.0f} N at {math.degrees(self.theta):.0f} deg "
-                                      f"of press, the force growing {slope * 0.0175:.1f} N/deg from the start, "
-                                      f"and the latch has not released")
-            return self.T_goal, False
+            # A stiff spring, or a stiff spring at its stop: its latch may have released on
+            # the way (a stiff lever with a small release angle). The door's give decides.
+            self._stiff = (f"lever too stiff: {forces[-1]:.0f} N at {math.degrees(self.theta):.0f} deg "
+                           f"of press, the force growing {slope * 0.0175:.1f} N/deg from the start, "
+                           f"and the latch has not released")
+            self.events.append(f"lever stiff at about {math.degrees(self.theta):.0f} deg: testing the door's give")
+        else:
+            self.events.append(f"lever at its stop at about {math.degrees(self.theta):.0f} deg")
         self.at_stop = True
         self.theta = max(0.0, self.theta - 0.05)  # ease off the stop before testing
         self.target_theta = self.theta
         self.T_goal = self._pose(self.theta)
-        self.events.append(f"lever at its stop at about {math.degrees(self.theta + 0.05):.0f} deg")
         self._over = 0
         self._enter("retare", t)
         return self.T_goal, False

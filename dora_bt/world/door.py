@@ -37,6 +37,8 @@ BACKSET = 0.065  # m, latch edge to spindle axis
 LEVER_STANDOFF = 0.06  # m, leaf face to lever-bar axis
 LEVER_RADIUS = 0.0095  # m, a 19 mm lever bar
 ROSE_RADIUS = 0.026  # m
+LEVER_BAR_MASS = 0.1  # kg, each of the two bars
+LEVER_PRELOAD = 0.15  # rad: the return spring's wind-up with the lever at its upper stop, beyond its weight
 # Collision bits: a pair touches when (contype_a & conaffinity_b) | (contype_b & conaffinity_a).
 STATIC = 1  # walls, floor, furniture, casing
 MOVING = 2  # door leaves and levers
@@ -189,6 +191,20 @@ class DoorNames:
     static_boxes: tuple = field(default=())  # (name, half-size) of wall/casing geoms for the map
 
 
+
+def lever_springref(stiffness: float, length: float) -> float:
+    """The lever spring's rest angle (rad, below 0: wound up at the upper stop).
+
+    A real lever's return spring holds it level: its wind-up at the stop carries the
+    bars' weight (``2 * LEVER_BAR_MASS`` at half the bar's ``length``) and then some.
+    With a bare ``LEVER_PRELOAD`` a spring softer than about 0.75 N m/rad let the
+    lever hang under its own weight, 25 deg at 0.2 N m/rad: past the release angle of
+    many doors, which were then unlatched from the start and their levers at their
+    stops before the robot touched them.
+    """
+    weight = 2 * LEVER_BAR_MASS * 9.81 * length / 2
+    return -(LEVER_PRELOAD + weight / stiffness)
+
 def add_door_assembly(
     mj: "mujoco.MjSpec",
     spec: DoorSpec,
@@ -274,18 +290,18 @@ def add_door_assembly(
     x_spindle = -hs * (w - BACKSET)
     lever = leaf.add_body(name=f"{prefix}lever", pos=[x_spindle, -t / 2, spec.handle_height])
     # A positive lever angle turns the bar's free end (at +hs*x) down.
+    L = spec.handle_length
     lever_joint = lever.add_joint(
         name=f"{prefix}lever",
         type=mujoco.mjtJoint.mjJNT_HINGE,
         axis=[0.0, hs, 0.0],
         range=[0.0, spec.release_angle + 0.3],
         limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-        springref=-0.15,  # preload: the lever rests against its upper stop
+        springref=lever_springref(spec.lever_stiffness, L),
         armature=0.002,
     )
     lever_joint.stiffness[0] = spec.lever_stiffness
     lever_joint.damping[0] = 0.02
-    L = spec.handle_length
     grasp_sites = []
     for face, s in (("f", 1.0), ("b", -1.0)):
         y_bar = s * (t / 2 + LEVER_STANDOFF)
@@ -318,7 +334,7 @@ def add_door_assembly(
             quat=_axis_quat("x"),
             size=[LEVER_RADIUS, L / 2, 0],
             rgba=list(look.handle),
-            mass=0.1,
+            mass=LEVER_BAR_MASS,
             contype=MOVING,
             conaffinity=0,
             friction=[1.0, 0.02, 0.002],

@@ -25,6 +25,7 @@ import numpy as np
 from ..errors import InvalidSpec
 from ..interface import Wrench
 from . import faults as F
+from .door import lever_springref
 from .robot import FINGER_JOINTS
 
 OBSTACLE_BODY = "fault_obstacle"  # the path_obstacle's box, a mocap body parked under the floor
@@ -67,7 +68,10 @@ class FaultInjector:
         self._bar_friction = m.geom_friction[self._bars].copy()
         stiff = self.get(F.StiffLever)
         if stiff is not None:
-            m.jnt_stiffness[m.joint(door.lever_joint).id] = stiff.stiffness
+            lever = m.joint(door.lever_joint)
+            m.jnt_stiffness[lever.id] = stiff.stiffness
+            # the spring's wind-up carries the lever's weight as the stiffer spring's does
+            m.qpos_spring[lever.qposadr[0]] = lever_springref(stiff.stiffness, door.spec.handle_length)
         self._obstacle = m.body(OBSTACLE_BODY).mocapid[0] if self.get(F.PathObstacle) else None
         rng = np.random.default_rng([int(seed), 0xFA17])
         self._rng = rng

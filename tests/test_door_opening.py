@@ -179,6 +179,36 @@ UNLATCH_CASES = {
 }
 
 
+# Right-hinged pulls of the same campaign (episodes 620 and 841) whose pull sweeps the UR10's
+# wrist 2 through 0 near 75 deg: the force limit tripped there, at 89.7 and 84.0 N.
+PULL_CASES = {
+    "right-pull-620": "--seed 3460515063 --start=3.7771,0.6185,-1.8742 --door width=0.8496 --door height=2.2084 "
+    "--door thickness=0.0570 --door mass=41.5764 --door hinge=right --door opens=pull --door handle_height=1.0791 "
+    "--door handle_length=0.1653 --door damping=19.9402 --door friction=5.7802 --door closer=1.1987 "
+    "--door release_angle=0.1099 --door lever_stiffness=3.0527 --look wall=0.7230,0.8065,0.8164 "
+    "--look casing=0.8132,0.5841,0.5833 --look leaf=0.3511,0.1505,0.7103 --look handle=0.4389,0.4089,0.1516 "
+    "--noise depth_k=0.0107",
+    "right-pull-841": "--seed 887463401 --start=4.9438,0.9280,-2.4240 --door width=0.9512 --door height=1.9429 "
+    "--door thickness=0.0494 --door mass=52.0953 --door hinge=right --door opens=pull --door handle_height=1.1995 "
+    "--door handle_length=0.1031 --door damping=33.6222 --door friction=6.5109 --door closer=3.7861 "
+    "--door release_angle=0.1108 --door lever_stiffness=4.8059 --look wall=0.8694,0.7700,0.8594 "
+    "--look casing=0.3836,0.4066,0.4536 --look leaf=0.5854,0.3172,0.2178 --look handle=0.1720,0.6901,0.7124 "
+    "--noise depth_k=0.0058",
+}
+
+
+@pytest.mark.parametrize("case", sorted(PULL_CASES))
+def test_a_right_hinged_pull_sweeps_the_wrist_through_its_singularity(case, capsys):
+    from dora_bt import cli
+
+    argv = ["run", "--scene", "random", *PULL_CASES[case].split(), "--no-record", "--json"]
+    assert cli.main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["door_angle_deg"] >= 90.0
+    assert out["peak_force_n"] <= 80.0
+
+
 @pytest.mark.parametrize("case", sorted(UNLATCH_CASES))
 def test_unlatch_tests_the_door_before_it_blames_the_lever(case, capsys):
     from dora_bt import cli

@@ -12,7 +12,9 @@ with daqp at the control rate (100 Hz). Two modes:
   base's hull off the door leaf. On entering whole-body mode the posture target
   becomes the arm's posture at that moment (home again in arm-only mode), and a
   DampingTask makes base velocity costlier than arm velocity: the base moves only as
-  far as the hand's path needs (see :meth:`ArmIK._switch_posture`).
+  far as the hand's path needs (see :meth:`ArmIK._switch_posture`). The hand's turn
+  about its own x axis, the bar between its pads, weighs ``BAR_ROLL_COST`` instead
+  of the orientation cost (see :meth:`ArmIK._switch_posture`).
 """
 
 from __future__ import annotations
@@ -44,6 +46,15 @@ from .robot import (
 # the rigid door); 0.03 and 1.0 trip the force limit on some (a base too free, or one
 # that barely moves and leaves the arm stretched).
 BASE_DAMPING = 0.2
+
+ORIENTATION_COST = 0.5  # the hand task's weight on each axis of its rotation error (per rad, against 1 per m)
+# Whole body (a hand holding a door's bar): the weight on the hand's turn about its x axis,
+# the bar's axis between the pads. The pads let a round bar roll in them, and that turn is
+# the one the UR10 loses at its wrist singularity (wrist 2 at 0 or pi), which the pull of a
+# door sweeps through near 70-80 deg: at the full weight the QP held the hand's roll by
+# swinging the shoulder, the elbow and the base, and the force limit tripped (9 right-hinged
+# pulls of a clean 1000, at 76-86 deg). At 0.05 the same doors open.
+BAR_ROLL_COST = 0.05
 
 
 def _dofs(model: mujoco.MjModel, joints) -> list[int]:
@@ -102,7 +113,8 @@ class ArmIK:
     def __init__(self, model: mujoco.MjModel, door_geoms: list[str] = (), arm_geoms: list[str] = ()):
         self.model = model
         self.configuration = mink.Configuration(model)
-        self.hand_task = mink.FrameTask(HAND_SITE, "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-2)
+        self.hand_task = mink.FrameTask(HAND_SITE, "site", position_cost=1.0, orientation_cost=ORIENTATION_COST,
+                                        lm_damping=1e-2)
         # Posture regularises the arm only: a posture cost on the base would pull it back
         # to where the episode started, and the passive dofs are frozen anyway.
         posture_cost = np.zeros(model.nv)
@@ -150,6 +162,7 @@ class ArmIK:
         self._base_damping = mink.DampingTask(model, cost=base_cost)
         self._posture_home = None
         self._whole_body_since = None
+        self._roll_free = np.array([BAR_ROLL_COST, ORIENTATION_COST, ORIENTATION_COST])
         # Passive joints can sit a hair outside their range; ConfigurationLimit would make
         # the QP infeasible, so clip them before each solve.
         scalar = np.isin(model.jnt_type, (mujoco.mjtJoint.mjJNT_HINGE.value, mujoco.mjtJoint.mjJNT_SLIDE.value))
@@ -291,6 +304,7 @@ class ArmIK:
         elif not whole_body and self._whole_body_since is not None and not self.keep_posture:
             self._whole_body_since = None
             self.posture_task.set_target(self._posture_home)
+        self.hand_task.set_orientation_cost(self._roll_free if whole_body else ORIENTATION_COST)
 
     def _clip(self, q: np.ndarray) -> np.ndarray:
         q = q.copy()

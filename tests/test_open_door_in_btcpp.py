@@ -85,7 +85,7 @@ def test_btcpp_instantiates_and_ticks_it(model):
     assert len(dora_elements) >= 10
     ticked = tick_once_in_btcpp(model, xml)
     assert ticked == ["DetectDoor", "RemeasureIfAtEdge", "NavigateToDoor", "DetectHandle", "ApproachHandle",
-                      "Grasp", "Unlatch", "AdaptiveOpen", "ReleaseHandle"]
+                      "LookAtHandle", "Grasp", "Unlatch", "AdaptiveOpen", "ReleaseHandle"]
 
 
 def test_the_mission_structure_runs_as_in_btcpp(model):
@@ -97,7 +97,7 @@ def test_the_mission_structure_runs_as_in_btcpp(model):
 
     scripts = {
         "DetectDoor": "RRFRRS", "SearchTurn": "RRS", "RemeasureIfAtEdge": "RS", "NavigateToDoor": "RRS",
-        "DetectHandle": "RS", "ApproachHandle": "RS", "Grasp": "RFRS", "Unlatch": "RS", "AdaptiveOpen": "RRFRRS",
+        "DetectHandle": "RS", "ApproachHandle": "RS", "LookAtHandle": "RS", "Grasp": "RFRS", "Unlatch": "RS", "AdaptiveOpen": "RRFRRS",
         "GraspWasLost": "S", "BackToDoor": "RS", "ReleaseHandle": "RS", "StepBack": "S",
     }
     xml, _ = stripped_tree(model)

@@ -59,6 +59,9 @@
                     measured="{door_close}"/>
       <!-- On arrival, the door's face is measured again: wheels that slipped on the way show. -->
       <NavigateToHandle name="ApproachHandle" target="{target}" door="{door_close}" corrected="{target}"/>
+      <!-- The lever close up from the stand-off: odometry drift moves it along the face, which
+           the face's plane cannot show. The target moves by what the wrist camera sees. -->
+      <LookAtHandle name="LookAtHandle" target="{target}" door="{door_close}" corrected="{target}"/>
       <RetryUntilSuccessful name="RetryGrasp" num_attempts="2">
         <Grasp name="Grasp" target="{target}"/>
       </RetryUntilSuccessful>

@@ -344,13 +344,13 @@ class LookAtHandle(RobotBehaviour):
     the wrist camera at the stand-off sees only the leaf. A lever not found, or found more
     than ``max_shift`` m from where it was expected, leaves ``target`` as it was.
 
-    Not in the default trees: put it between ``NavigateToHandle`` and ``Grasp``
-    (``target="{target}" door="{door_close}" corrected="{target}"``) where the base's
-    odometry drifts. Measured on the same episodes: 8 of 10 wheel-slip failures of the
-    fault campaign and 4 of 7 clean push-door Unlatch failures open with it; but on the
-    clean campaign the look's arm motion alone (the target kept) made marginal pulls trip
-    the force limit near 80 deg: 6 of the first 76 episodes failed (5 of them pulls),
-    against 2 without it."""
+    Both trees run it between ``NavigateToHandle`` and ``Grasp`` (``target="{target}"
+    door="{door_close}" corrected="{target}"``). It once left them: on the clean campaign
+    the look's arm motion made marginal pulls trip the force limit near 80 deg (6 of the
+    first 76 episodes failed), which was the UR10's wrist singularity
+    (:data:`dora_bt.world.motion.BAR_ROLL_COST` lets the whole-body IK pass it). With both
+    the first 100 clean episodes open; rerun on the fault campaign's 10 wheel-slip
+    episodes, 8 open with it and 7 without."""
 
     INPUT_PORTS = {
         "target": PortInformation(data_type=DoorTarget, description="DoorTarget to check"),

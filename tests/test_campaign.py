@@ -155,6 +155,12 @@ def test_wilson_interval_and_reason_normalisation():
     assert as_expected(either, {"status": "SUCCESS", "reason": ""})
     assert as_expected(either, {"status": "FAILURE", "reason": "AdaptiveOpen: force limit: |F|=81 N"})
     assert not as_expected(either, {"status": "TIME_LIMIT", "reason": "time limit"})
+    from dora_bt.world.faults import WheelSlip
+
+    drifted = "FirstAttempt/ApproachHandle: odometry drift: the door's face is -9 cm and 2 deg from where it was " \
+              "measured, and the corrected stand-off is unreachable: goal (0.21, 3.79) m is inside an obstacle"
+    assert as_expected(WheelSlip.expected, {"status": "FAILURE", "reason": drifted})
+    assert not as_expected(WheelSlip.expected, {"status": "FAILURE", "reason": "Grasp: timed out after 4.0 s"})
 
 
 # -- a campaign ---------------------------------------------------------------------------------

@@ -313,7 +313,9 @@ class NavigateToHandle(Navigate):
         try:
             path = plan_base_path(self.robot, goal, grid=self._drive.watch.grid_with_overlay())
         except PlanningError as exc:
-            self.feedback_message = f"corrected stand-off unreachable: {exc}"
+            self.feedback_message = (f"odometry drift: the door's face is {seen.offset * 100:.0f} cm and "
+                                     f"{np.rad2deg(seen.yaw):.0f} deg from where it was measured, and the "
+                                     f"corrected stand-off is unreachable: {exc}")
             return Status.FAILURE
         self._follower = PathFollower(path, goal_yaw=goal[2])
         self._drive = GuardedDrive(self.robot, goal, self._follower, self._drive.watch)

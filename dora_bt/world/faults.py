@@ -149,7 +149,8 @@ class WheelSlip(Fault):
     ``yaw_drift`` rad per m travelled."""
 
     name: ClassVar[str] = "wheel_slip"
-    expected: ClassVar[str] = "SUCCESS (the door is measured again from close up)"
+    expected: ClassVar[str] = ("SUCCESS (the door is measured again from close up) or FAILURE: odometry drift "
+                               "(too large to correct; the corrected stand-off unreachable)")
     drift: float = 0.05
     yaw_drift: float = 0.02
     ranges: ClassVar[dict] = {"drift": (0.0, 0.5), "yaw_drift": (0.0, 0.5)}

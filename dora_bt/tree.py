@@ -44,6 +44,8 @@ DORA_NODES = (
     "Grasp",
     "Unlatch",
     "AdaptiveOpen",
+    "OpensBy",
+    "PushLeaf",
     "Release",
     "FaultIs",
     "PassThrough",

@@ -92,3 +92,81 @@ def test_a_closed_leaf_seen_through_turned_odometry_is_not_ajar(dora_world):
     seen = measure_ajar(drifted, world.robot.static_map())
     assert seen.angle_deg == pytest.approx(6.0, abs=3.0)  # a closed leaf reads 0-2 deg from its wall
     assert seen.opens is None  # its hinge or its free edge stays off / on the wall: no side
+
+
+# --- A push door too far open to grasp: pushed open by its leaf (PushLeaf) ----------------
+
+from dora_bt.behaviours.perception import DetectHandle, ajar_plan  # noqa: E402
+from dora_bt.skills.target import BASE_HALF_LENGTH, BASE_HALF_WIDTH, leaf_push_base_pose, standoff_base_pose  # noqa: E402
+
+
+@pytest.mark.parametrize("angle, opens, push_leaf, expected", [
+    (30.0, "push", True, "handle"),
+    (50.0, "push", True, "leaf"),
+    (50.0, "push", False, "refuse"),  # open_and_pass.xml keeps the refusal
+    (85.0, "push", True, "refuse"),
+    (60.0, "pull", True, "handle"),
+    (80.0, "pull", True, "refuse"),  # a pull door is never pushed
+])
+def test_which_way_a_door_ajar_is_opened(angle, opens, push_leaf, expected):
+    by, why = ajar_plan(angle, opens, push_leaf, DetectHandle.AJAR_MAX_DEG, DetectHandle.LEAF_MAX_DEG)
+    assert by == expected
+    assert (why.startswith(f"door ajar: its leaf stands {angle:.0f} deg open ({opens})")) == (expected == "refuse")
+
+
+def _leaf_target(angle_deg: float, width: float = 0.9) -> DoorTarget:
+    """A push door in the plane y = 0, hinge at x = 0, opening towards +y (the robot at
+    -y), its leaf ``angle_deg`` open; the contact 0.07 m from the free edge."""
+    a = math.radians(angle_deg)
+    u, d = np.array([math.cos(a), math.sin(a), 0.0]), np.array([-math.sin(a), math.cos(a), 0.0])
+    r = width - 0.07
+    return DoorTarget(p_handle_world=np.array([0.0, 0.0, 0.8]) + r * u - 0.04 * d, lever_dir_world=-u,
+                      n_open_world=d, p_hinge_world=np.array([0.0, 0.0, 0.8]), opens="push",
+                      initial_angle=a, by="leaf")
+
+
+@pytest.mark.parametrize("angle", [42.0, 50.0, 60.0, 75.0])
+@pytest.mark.parametrize("width", [0.7, 0.9, 1.2])
+def test_the_leaf_push_stand_off_clears_the_leaf_and_parks_out_of_the_doorway(angle, width):
+    target = _leaf_target(angle, width)
+    x, y, yaw = leaf_push_base_pose(target)
+    assert yaw == pytest.approx(math.pi / 2)  # straight through the doorway
+    assert x == pytest.approx(width / 2, abs=0.005)  # in its middle
+    # the front corner on the hinge side stays 0.08 m on the doorway's side of the leaf
+    a = math.radians(angle)
+    cx, cy = x - BASE_HALF_WIDTH, y + BASE_HALF_LENGTH
+    assert cx * math.sin(a) - cy * math.cos(a) >= 0.08 - 1e-9
+    # the planner's goal: in front of the doorway, 0.72 m from the closed leaf's face
+    px, py, pyaw = standoff_base_pose(target)
+    assert px == pytest.approx(x) and pyaw == pytest.approx(yaw)
+    assert py <= -0.72 + 0.04 + 1e-6 and py <= y
+
+
+def test_a_leaf_target_moves_and_closes_with_its_way():
+    target = _leaf_target(50.0)
+    T = np.eye(4)
+    T[:3, 3] = [0.1, 0.2, 0.0]
+    assert target.moved(T).by == "leaf" and target.closed().by == "leaf"
+    with pytest.raises(Exception):
+        DoorTarget(**{**target.__dict__, "opens": "pull"})  # a pull door is never pushed
+
+
+@pytest.mark.parametrize("angle, hinge", [(50.0, "left"), (57.0, "right")])
+def test_a_push_door_too_open_to_grasp_is_pushed_open_by_its_leaf(angle, hinge):
+    out = run_mission(None, door=DoorSpec(initial_angle=angle, opens="push", hinge=hinge))
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["max_door_angle_deg"] >= 90.0
+    assert out["peak_force_n"] is not None and out["peak_force_n"] <= 80.0
+
+
+def test_a_leaf_that_does_not_give_stops_the_push_safely():
+    """A block behind the leaf: the push force is held under the limit, then it fails
+    naming the blocked door (or the force limit), the peak within 88 N."""
+    from dora_bt.world.faults import parse_fault
+
+    out = run_mission(None, door=DoorSpec(initial_angle=50.0, opens="push"),
+                      faults=(parse_fault("blocked_door:angle=65,stiffness=5000"),))
+    assert out["status"] == "FAILURE"
+    assert "PushLeaf" in out["reason"] and ("door blocked" in out["reason"] or "force limit" in out["reason"]), out["reason"]
+    assert out["max_door_angle_deg"] < 80.0
+    assert (out["peak_force_n"] or 0.0) <= 88.0

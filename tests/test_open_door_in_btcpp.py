@@ -85,7 +85,22 @@ def test_btcpp_instantiates_and_ticks_it(model):
     assert len(dora_elements) >= 10
     ticked = tick_once_in_btcpp(model, xml)
     assert ticked == ["DetectDoor", "RemeasureIfAtEdge", "NavigateToDoor", "DetectHandle", "ApproachHandle",
-                      "LookAtHandle", "Grasp", "Unlatch", "AdaptiveOpen", "ReleaseHandle"]
+                      "ByHandle", "LookAtHandle", "Grasp", "Unlatch", "AdaptiveOpen", "ReleaseHandle"]
+
+
+def test_btcpp_pushes_the_leaf_when_the_target_is_not_by_the_handle(model):
+    """IfThenElse: a target that is not opened by its handle (a push door too far open to
+    grasp) goes to PushLeaf, not to the grasp."""
+    xml, _ = stripped_tree(model)
+    ticked = []
+
+    def on_tick(node):
+        ticked.append(node.name())
+        return bt.NodeStatus.FAILURE if node.name() == "ByHandle" else bt.NodeStatus.SUCCESS
+
+    tree = factory_with(model, on_tick).create_tree_from_text(xml)
+    assert tree.tick_once() == bt.NodeStatus.SUCCESS
+    assert ticked[4:] == ["ApproachHandle", "ByHandle", "PushLeaf", "ReleaseHandle"]
 
 
 def test_the_mission_structure_runs_as_in_btcpp(model):
@@ -98,7 +113,7 @@ def test_the_mission_structure_runs_as_in_btcpp(model):
     scripts = {
         "DetectDoor": "RRFRRS", "SearchTurn": "RRS", "RemeasureIfAtEdge": "RS", "NavigateToDoor": "RRS",
         "DetectHandle": "RS", "ApproachHandle": "RS", "LookAtHandle": "RS", "Grasp": "RFRS", "Unlatch": "RS", "AdaptiveOpen": "RRFRRS",
-        "GraspWasLost": "S", "BackToDoor": "RS", "ReleaseHandle": "RS", "StepBack": "S",
+        "ByHandle": "S", "PushLeaf": "RS", "GraspWasLost": "S", "BackToDoor": "RS", "ReleaseHandle": "RS", "StepBack": "S",
     }
     xml, _ = stripped_tree(model)
     root = ET.fromstring(xml)

@@ -49,21 +49,30 @@
   </BehaviorTree>
 
   <!-- Re-detect from close up, stand off in front of the handle, grasp (retry a miss),
-       unlatch, open with the adaptive law. AdaptiveOpen stops safely on the force limit. -->
+       unlatch, open with the adaptive law; or push a leaf too far open to grasp.
+       AdaptiveOpen and PushLeaf stop safely on the force limit. -->
   <BehaviorTree ID="GraspAndOpen">
     <Sequence name="GraspAndOpenSteps">
       <DetectHandle name="DetectHandle" frames="3" door="{door}" handle="{handle}" hinge="{hinge}" target="{target}"
-                    measured="{door_close}"/>
+                    measured="{door_close}" push_leaf="true"/>
       <!-- On arrival, the door's face is measured again: wheels that slipped on the way show. -->
       <NavigateToHandle name="ApproachHandle" target="{target}" door="{door_close}" corrected="{target}"/>
-      <!-- The lever close up from the stand-off: odometry drift moves it along the face, which
-           the face's plane cannot show. The target moves by what the wrist camera sees. -->
-      <LookAtHandle name="LookAtHandle" target="{target}" door="{door_close}" corrected="{target}"/>
-      <RetryUntilSuccessful name="RetryGrasp" num_attempts="2">
-        <Grasp name="Grasp" target="{target}"/>
-      </RetryUntilSuccessful>
-      <Unlatch name="Unlatch" target="{target}"/>
-      <AdaptiveOpen name="AdaptiveOpen" target="{target}" fault="{fault}" force_limit="80"/>
+      <!-- A door is grasped by its handle; a push door left too far open to grasp it
+           (DetectHandle's push_leaf) is pushed open by its leaf. -->
+      <IfThenElse name="ByHandleOrLeaf">
+        <OpensBy name="ByHandle" target="{target}" by="handle"/>
+        <Sequence name="ByTheHandle">
+          <!-- The lever close up from the stand-off: odometry drift moves it along the face, which
+               the face's plane cannot show. The target moves by what the wrist camera sees. -->
+          <LookAtHandle name="LookAtHandle" target="{target}" door="{door_close}" corrected="{target}"/>
+          <RetryUntilSuccessful name="RetryGrasp" num_attempts="2">
+            <Grasp name="Grasp" target="{target}"/>
+          </RetryUntilSuccessful>
+          <Unlatch name="Unlatch" target="{target}"/>
+          <AdaptiveOpen name="AdaptiveOpen" target="{target}" fault="{fault}" force_limit="80"/>
+        </Sequence>
+        <PushLeaf name="PushLeaf" target="{target}" force_limit="80"/>
+      </IfThenElse>
     </Sequence>
   </BehaviorTree>
 </root>

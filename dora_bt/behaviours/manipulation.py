@@ -170,6 +170,58 @@ class AdaptiveOpen(SkillChain):
             self._set_output("fault", "")
 
 
+class PushLeaf(SkillChain):
+    """Push a push door that stands too far open to grasp (``target.by == "leaf"``, from
+    :class:`DetectHandle` with ``push_leaf``) open by its leaf: the closed fingers push the
+    leaf's face near its free edge, the push force normal to the leaf regulated, the hand
+    sliding along it, the base following into the doorway
+    (:class:`dora_bt.skills.pushing.PushLeaf`). FAILURE, the hand backed off the leaf, on
+    the force limit, a leaf that does not give or is lost, or a face out of reach."""
+
+    INPUT_PORTS = {
+        **_TARGET,
+        "force_limit": parameter(float, 80.0, "back off and fail above this hand force (N)"),
+        "push_force": parameter(float, 20.0, "push at full speed up to this force normal to the leaf (N)"),
+        "target_angle_deg": parameter(float, 90.0, "push the leaf to this door angle (deg)"),
+    }
+    OUTPUT_PORTS: dict = {}
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.peak_force_n: float | None = None
+        self._events_seen = 0
+
+    def make_skills(self):
+        self.peak_force_n, self._events_seen = 0.0, 0
+        return [skills.PushLeaf(self.get_input("target"), force_limit=float(self.get_input("force_limit")),
+                                push_force=float(self.get_input("push_force")),
+                                target_angle=np.deg2rad(float(self.get_input("target_angle_deg"))))]
+
+    def on_poll(self, skill, result) -> None:
+        self.peak_force_n = max(self.peak_force_n or 0.0, skill.peak_force_n)
+        for text in skill.events[self._events_seen:]:
+            self.event(text)
+        self._events_seen = len(skill.events)
+
+
+class OpensBy(RobotBehaviour):
+    """Condition: SUCCESS when ``target`` (a DoorTarget) is opened ``by`` its ``"handle"``
+    or its ``"leaf"`` (:attr:`dora_bt.skills.DoorTarget.by`)."""
+
+    NODE_TYPE = "Condition"
+    INPUT_PORTS = {
+        **_TARGET,
+        "by": parameter(str, "leaf", "'handle' or 'leaf'"),
+    }
+    OUTPUT_PORTS: dict = {}
+
+    def update(self) -> Status:
+        target = self.input_or_none("target")
+        by = None if target is None else target.by
+        self.feedback_message = f"target opened by {by!r}"
+        return Status.SUCCESS if by == self.get_input("by") else Status.FAILURE
+
+
 class Release(SkillChain):
     """Open the fingers, back off along the approach axis, return the arm home."""
 

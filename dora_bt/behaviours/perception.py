@@ -241,14 +241,53 @@ def target_at_handle(handle, n_open, p_hinge, opens: str, initial_angle: float =
     )
 
 
+LEAF_PUSH_BELOW_HANDLE = 0.2  # m: the hand pushes the leaf this far below the lever's spindle (clear of the bar)
+LEAF_PUSH_MIN_HEIGHT = 0.6  # m above the floor
+
+
+def target_on_leaf(handle, door, initial_angle: float) -> DoorTarget:
+    """The DoorTarget that pushes the open leaf of a push door ``door`` (its DoorEstimate
+    measured against the map, :func:`dora_bt.perception.ajar.measure_ajar`) by its face
+    (``by="leaf"``, :class:`dora_bt.skills.pushing.PushLeaf`): the contact is on the face
+    the camera sees, at the radius of the lever's spindle (near the free edge),
+    ``LEAF_PUSH_BELOW_HANDLE`` m below it."""
+    n_view = np.asarray(door.normal_to_viewer, dtype=float)
+    length = float(np.clip(handle.length, 0.05, 0.3))
+    spindle = handle.grasp_point - handle.lever_direction * length / 2
+    contact = spindle - float((spindle - door.center) @ n_view) * n_view  # on the face
+    contact[2] = max(spindle[2] - LEAF_PUSH_BELOW_HANDLE, LEAF_PUSH_MIN_HEIGHT)
+    hinge = np.array([door.hinge_point[0], door.hinge_point[1], contact[2]])
+    return DoorTarget(p_handle_world=contact, lever_dir_world=handle.lever_direction, n_open_world=-n_view,
+                      p_hinge_world=hinge, opens="push", handle_length=length, initial_angle=initial_angle,
+                      by="leaf")
+
+
+def ajar_plan(angle_deg: float, opens: str, push_leaf: bool, most: dict, leaf_most: float) -> tuple[str, str]:
+    """How a door measured ``angle_deg`` open (``opens``) is opened: ("handle", ""),
+    ("leaf", "") (a push door beyond ``most['push']`` pushed by its leaf, when
+    ``push_leaf``, up to ``leaf_most`` deg), or ("refuse", why)."""
+    if angle_deg <= most[opens]:
+        return "handle", ""
+    if opens == "push" and push_leaf and angle_deg <= leaf_most:
+        return "leaf", ""
+    limit = leaf_most if opens == "push" and push_leaf else most[opens]
+    return "refuse", (f"door ajar: its leaf stands {angle_deg:.0f} deg open ({opens}), more than "
+                      f"the {limit:.0f} deg a {opens} door is opened from")
+
+
 class DetectHandle(_FrameCollector):
     """From close up, measure the door again with its lever handle and hinge; SUCCESS
     with ``handle`` (HandleEstimate), ``hinge`` (point on the hinge axis, world) and
-    ``target`` (the DoorTarget the manipulation behaviours act on)."""
+    ``target`` (the DoorTarget the manipulation behaviours act on).
+
+    A door left ajar further than ``AJAR_MAX_DEG`` fails naming it, except, with
+    ``push_leaf``, a push door up to ``LEAF_MAX_DEG``: its ``target`` then says
+    ``by="leaf"`` (:func:`target_on_leaf`), for :class:`dora_bt.behaviours.PushLeaf`."""
 
     INPUT_PORTS = {
         "door": PortInformation(data_type=perception.DoorEstimate, description="DoorEstimate from afar"),
         "frames": parameter(int, 5, "frames to fuse"),
+        "push_leaf": parameter(bool, False, "a push door too far open to grasp: target its leaf (by='leaf') instead of failing"),
     }
     OUTPUT_PORTS = {
         "handle": PortInformation(data_type=perception.HandleEstimate, required=False, description="HandleEstimate (world)"),
@@ -263,6 +302,7 @@ class DetectHandle(_FrameCollector):
     # beyond 40 deg is seen from the doorway too obliquely: 4 of 11 grasped in the ajar
     # campaign (every one of 13 below 40 deg opened).
     AJAR_MAX_DEG = {"pull": 75.0, "push": 40.0}
+    LEAF_MAX_DEG = 80.0  # a push door further open than this is not pushed either (it is about open)
 
     def initialise(self) -> None:
         self._reset_collection()
@@ -287,7 +327,7 @@ class DetectHandle(_FrameCollector):
             self.feedback_message = "no handle/hinge found"
             self.event(self.feedback_message)
             return Status.FAILURE
-        initial_angle = 0.0
+        initial_angle, by = 0.0, "handle"
         ajar = measure_ajar(door, self.robot.static_map())
         if ajar is not None and ajar.angle_deg > self.AJAR_DEG and ajar.opens is None:
             # Turned from the map's wall, but not about a hinge in it (or by too little to
@@ -296,15 +336,16 @@ class DetectHandle(_FrameCollector):
             self.event(f"leaf {ajar.angle_deg:.0f} deg from the map's wall, its hinge {ajar.hinge_offset:+.2f} m and "
                        f"its free edge {ajar.free_edge_offset:+.2f} m off it: taken for odometry drift, not a door ajar")
         elif ajar is not None and ajar.angle_deg > self.AJAR_DEG:
-            most = self.AJAR_MAX_DEG[ajar.opens]
-            if ajar.angle_deg > most:
-                self.feedback_message = (f"door ajar: its leaf stands {ajar.angle_deg:.0f} deg open ({ajar.opens}), more than "
-                                         f"the {most:.0f} deg a {ajar.opens} door is opened from")
+            by, why = ajar_plan(ajar.angle_deg, ajar.opens, bool(self.get_input("push_leaf")), self.AJAR_MAX_DEG,
+                                self.LEAF_MAX_DEG)
+            if by == "refuse":
+                self.feedback_message = why
                 self.event(self.feedback_message)
                 return Status.FAILURE
             door, initial_angle = ajar.door, float(np.radians(ajar.angle_deg))
+            how = "by its handle" if by == "handle" else "by pushing its leaf (too far open to grasp)"
             self.event(f"door ajar: its leaf stands {ajar.angle_deg:.0f} deg open ({door.opens}, hinge {door.hinge_side}): "
-                       f"opening it the rest of the way")
+                       f"opening it the rest of the way {how}")
         handle = fused_handle.estimate
         n_view = door.normal_to_viewer
         offset = handle.grasp_point - door.center
@@ -317,7 +358,10 @@ class DetectHandle(_FrameCollector):
             self.event(self.feedback_message)
             return Status.FAILURE
         n_open = n_view if door.opens == "pull" else -n_view
-        target = target_at_handle(handle, n_open, door.hinge_point, door.opens, initial_angle)
+        if by == "leaf":
+            target = target_on_leaf(handle, door, initial_angle)
+        else:
+            target = target_at_handle(handle, n_open, door.hinge_point, door.opens, initial_angle)
         self._set_output("handle", handle)
         self._set_output("hinge", door.hinge_point)
         self._set_output("target", target)

@@ -3,7 +3,7 @@
 No mujoco, mink or ground truth here.
 
 One module per capability: :mod:`.skill` (the framework), :mod:`.target` (the door as
-the skills see it), :mod:`.grasping`, :mod:`.unlatching`, :mod:`.opening` and
+the skills see it), :mod:`.grasping`, :mod:`.unlatching`, :mod:`.opening`, :mod:`.pushing` (a leaf too far open to grasp) and
 :mod:`.sequencing` (the steps in order, blocking runners). :mod:`.door_opening`
 re-exports them under the module's old name."""
 
@@ -13,6 +13,7 @@ from .grasping import MoveIn as MoveIn
 from .grasping import Release as Release
 from .opening import AdaptiveOpen as AdaptiveOpen
 from .opening import OpenTrace as OpenTrace
+from .pushing import PushLeaf as PushLeaf
 from .sequencing import SequenceResult as SequenceResult
 from .sequencing import door_opening_skills as door_opening_skills
 from .sequencing import open_door_sequence as open_door_sequence

@@ -223,16 +223,26 @@ class _OpenLaw:
         random rooms); turning the base once the bearing passes 40 deg keeps the arm
         bent (peaks 13-47 N on the same rooms)."""
         sk = self.skill
-        odo = self.robot.odometry()
-        c, s = math.cos(odo.yaw), math.sin(odo.yaw)
-        d = T_world_hand[:2, 3] - odo.xy
-        ahead, left = float(c * d[0] + s * d[1]), float(-s * d[0] + c * d[1])
-        lo, hi = sk.reach
-        v = sk.base_gain * (ahead - min(max(ahead, lo), hi))
-        bearing = math.atan2(left, max(ahead, 0.05))
-        w = sk.base_gain * (bearing - min(max(bearing, -sk.bearing_max), sk.bearing_max))
-        self.robot.command_base(max(-sk.base_speed, min(sk.base_speed, v)),
-                                max(-sk.base_turn_rate, min(sk.base_turn_rate, w)))
+        follow_base(self.robot, T_world_hand[:3, 3], sk.reach, sk.bearing_max, gain=sk.base_gain,
+                    speed=sk.base_speed, turn_rate=sk.base_turn_rate)
+
+
+def follow_base(robot: Robot, p_hand_world: np.ndarray, reach: tuple[float, float], bearing_max: float, *,
+                gain: float = 1.0, speed: float = 0.3, turn_rate: float = 0.2) -> None:
+    """One step of the base servo of :meth:`_OpenLaw._follow` (no sideways motion): drive
+    along the heading to keep the hand between ``reach`` = (lo, hi) m ahead of the base
+    centre, and turn to keep it within ``bearing_max`` rad of the heading; ``gain`` 1/s,
+    ``speed`` m/s and ``turn_rate`` rad/s bound the command. :class:`dora_bt.skills.pushing.PushLeaf`
+    uses it too."""
+    odo = robot.odometry()
+    c, s = math.cos(odo.yaw), math.sin(odo.yaw)
+    d = np.asarray(p_hand_world, dtype=float)[:2] - odo.xy
+    ahead, left = float(c * d[0] + s * d[1]), float(-s * d[0] + c * d[1])
+    lo, hi = reach
+    v = gain * (ahead - min(max(ahead, lo), hi))
+    bearing = math.atan2(left, max(ahead, 0.05))
+    w = gain * (bearing - min(max(bearing, -bearing_max), bearing_max))
+    robot.command_base(max(-speed, min(speed, v)), max(-turn_rate, min(turn_rate, w)))
 
 
 class AdaptiveOpen(Skill):

@@ -45,7 +45,10 @@ class DoorTarget:
     ``opens``: ``"pull"`` or ``"push"``. ``handle_length`` (m): the bar's length; the
     spindle is taken at ``p_handle - lever_dir * handle_length / 2`` unless
     ``p_spindle_world`` is given. ``initial_angle`` (rad): how far the leaf already stands
-    open (a door left ajar; its poses above are where the leaf is now).
+    open (a door left ajar; its poses above are where the leaf is now). ``by``: how the
+    door is opened, ``"handle"`` (grasped at ``p_handle_world``) or ``"leaf"`` (a push door
+    standing too far open to grasp: pushed on its face, ``p_handle_world`` is then the
+    contact point on the robot's face of the leaf, see :mod:`dora_bt.skills.pushing`).
     """
 
     p_handle_world: np.ndarray
@@ -56,10 +59,13 @@ class DoorTarget:
     handle_length: float = 0.13
     p_spindle_world: np.ndarray | None = None
     initial_angle: float = 0.0
+    by: str = "handle"
 
     def __post_init__(self):
         if self.opens not in ("pull", "push"):
             raise InvalidSpec("DoorTarget", "opens", self.opens, "'pull' or 'push'")
+        if self.by not in ("handle", "leaf") or (self.by == "leaf" and self.opens != "push"):
+            raise InvalidSpec("DoorTarget", "by", self.by, "'handle', or 'leaf' for a push door")
         if not 0.0 <= self.initial_angle < math.pi / 2:
             raise InvalidSpec("DoorTarget", "initial_angle", self.initial_angle, "in [0, pi/2) rad")
         if not 0.02 <= self.handle_length <= 0.4:
@@ -118,6 +124,7 @@ class DoorTarget:
             handle_length=self.handle_length,
             p_spindle_world=None if self.p_spindle_world is None else R @ self.p_spindle_world + t,
             initial_angle=self.initial_angle,
+            by=self.by,
         )
 
     def closed(self) -> "DoorTarget":
@@ -199,6 +206,15 @@ def standoff_base_pose(target: DoorTarget, distance: float | None = None, latera
     * push: 0.85 m, base centred in the doorway (leaving the opened leaf and its
       lever room), facing straight through, so that it can follow into the doorway.
     """
+    if target.by == "leaf":
+        # The planner keeps the base out of the doorway: park in front of it, facing
+        # through, and PushLeaf drives in straight to leaf_push_base_pose.
+        x, y, yaw = leaf_push_base_pose(target)
+        closed = target.closed()
+        through = closed.n_open_world[:2]
+        ahead = float((closed.p_handle_world[:2] - np.array([x, y])) @ through)  # to the leaf's face
+        back = max(0.0, (0.72 if distance is None else distance) - ahead)
+        return float(x - through[0] * back), float(y - through[1] * back), yaw
     radius = float(np.linalg.norm((target.p_handle_world - target.p_hinge_world)[:2]))
     ajar = target.initial_angle
     if ajar > 0.0 and target.opens == "push":
@@ -219,6 +235,40 @@ def standoff_base_pose(target: DoorTarget, distance: float | None = None, latera
     p = target.p_handle_world + n * d + latch * lat
     heading = -n * math.cos(tu) + latch * math.sin(tu)
     return float(p[0]), float(p[1]), float(math.atan2(heading[1], heading[0]))
+
+
+# The MiR200's footprint (m); the skills know the robot only through its interface, and
+# this pure function is called from navigation without a robot.
+BASE_HALF_LENGTH, BASE_HALF_WIDTH = 0.445, 0.29
+
+
+def leaf_push_base_pose(target: DoorTarget, clearance: float = 0.08, reach: float = 0.88,
+                        edge_margin: float = 0.07) -> tuple[float, float, float]:
+    """Where to park the base (x, y, yaw) to push a push door's leaf that stands open
+    (``target.by == "leaf"``; :class:`dora_bt.skills.pushing.PushLeaf`).
+
+    Centred in the doorway (the leaf's free edge ``edge_margin`` m beyond the contact's
+    radius gives the doorway's width), heading straight through it, as near to the contact
+    as ``reach`` m (the hand ahead of the base centre) asks, but no nearer than leaves
+    ``clearance`` m between the front corner on the hinge side and the open leaf's line.
+    The leaf swings away from that corner as it opens, so the corner's clearance grows;
+    the base then follows the hand (:func:`dora_bt.skills.opening.follow_base`)."""
+    closed = target.closed()
+    latch, through = closed.latch_dir_world[:2], closed.n_open_world[:2]
+    h = target.p_hinge_world[:2]
+    radius = float(np.linalg.norm((target.p_handle_world - target.p_hinge_world)[:2]))
+    half_gap = (radius + edge_margin) / 2
+    a = target.initial_angle
+    # In the doorway's frame (x along the closed leaf from the hinge, y through the doorway):
+    # the leaf's line is x sin(a) - y cos(a) = 0; the corner (half_gap - BASE_HALF_WIDTH,
+    # y + BASE_HALF_LENGTH) must stay clearance m on the doorway's side of it.
+    x_corner = half_gap - BASE_HALF_WIDTH
+    y_front_max = (x_corner * math.sin(a) - clearance) / max(math.cos(a), 1e-3)
+    rel = target.p_handle_world[:2] - h
+    y_reach = float(rel @ through) - reach
+    y = min(y_reach, y_front_max - BASE_HALF_LENGTH)
+    p = h + latch * half_gap + through * y
+    return float(p[0]), float(p[1]), float(math.atan2(through[1], through[0]))
 
 
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:

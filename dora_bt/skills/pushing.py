@@ -35,7 +35,12 @@ stopped): |F| over ``force_limit`` for 30 ms (``"force_limit"``), the leaf not m
 1 deg in ``stall_s`` s of push that reached 80 % of ``hold_force`` (``"blocked"``), a silent F/T sensor (``"ft_silent"``),
 the leaf's face out of the arm's reach (``"reach"``), or the timeout.
 
-Measured: a push door left 50 deg open (the default door) opens to 98 deg, peak 14 N; with
+The wrist is tared with the hand at rest in front of the leaf, turned as it will start to
+push: a turn to the law's set-point inside the tare's window (the angle read from the hand
+in front of the face is a few degrees short of the leaf's) put a -14 N transient into the
+tare, a 10 N bias along the leaf that, given way to, slid the hand towards the hinge.
+
+Measured: a push door left 50 deg open (the default door) opens to 97 deg, peak 6 N; with
 a block behind it at 65 deg (``blocked_door:angle=65,stiffness=5000``) the hand meets it
 at 77 N once, rests on it, and the push fails 'door blocked' 3 s later. (Before the slow
 resumption, the hand bounced off the blocked leaf every 0.12 s: 80-100 N.)
@@ -172,10 +177,13 @@ class _PushLaw:
         else:
             self._over_since = None
         self.angle = self.angle_of(p_hand)
-        u, d = self.axes(self.angle)
+        # Short of the leaf (the hand reads less than the leaf was measured at) the face
+        # stands where perception put it: push along its normal there, the hand turned as
+        # it was moved in front of it (no turn, and no transient, while the wrist tares).
+        u, d = self.axes(max(self.angle, self.skill.target.initial_angle))
         if self.ticks <= SETTLE_TICKS + self.force.tare_samples:  # held still while the wrist tares
             T = np.eye(4)
-            T[:3, :3], T[:3, 3] = _hand_rotation(d), self.p_cmd
+            T[:3, :3], T[:3, 3] = self.R_start, self.p_cmd
             return T, False
         f_n = -float(f[:2] @ d)  # the leaf pushes back against d
         self.in_contact = f_n > CONTACT_N
@@ -343,7 +351,9 @@ class PushLeaf(Skill):
                 return self._fail(robot, "reach", f"the leaf's face out of reach: {r.message}")
             if r.status == RUNNING:
                 return SkillResult(RUNNING, f"push_leaf: to the leaf, {r.message}")
-            self._law = _PushLaw(self, robot, robot.hand_pose())
+            T0 = robot.hand_pose()
+            T0[:3, :3] = self._move.T_goal[:3, :3]  # the turn the law starts from (no jump)
+            self._law = _PushLaw(self, robot, T0)
             robot.run_hand_controller(self._law)
             return SkillResult(RUNNING, "push_leaf: touching the leaf")
         law = self._law

@@ -133,7 +133,8 @@ class RemeasureIfAtEdge(_FrameCollector):
     """If the view of ``door`` is not to be trusted (at the image border, oblique, far),
     drive to the viewpoint perception proposes and measure again; SUCCESS with the
     (possibly refined) ``door``; the estimate from afar where the door is not seen from
-    there. FAILURE only if the viewpoint cannot be reached."""
+    there, or where the viewpoint cannot be reached (off the map, inside an obstacle).
+    FAILURE when the drive there is blocked or takes longer than ``DRIVE_TIMEOUT_S``."""
 
     INPUT_PORTS = {
         "door": PortInformation(data_type=perception.DoorEstimate, description="DoorEstimate to check"),
@@ -172,8 +173,12 @@ class RemeasureIfAtEdge(_FrameCollector):
             try:
                 path = plan_base_path(self.robot, goal)
             except PlanningError as exc:
-                self.feedback_message = f"viewpoint unreachable: {exc}"
-                return Status.FAILURE
+                # The estimate from afar stands (as where the door is lost from the new
+                # viewpoint): DetectHandle measures the door again from close up anyway. A
+                # door left ajar, seen obliquely, often proposes a viewpoint off the map.
+                self.event(f"viewpoint unreachable: {exc}: keeping the estimate from afar")
+                self._set_output("refined", door)
+                return Status.SUCCESS
             self._follower = PathFollower(path, goal_yaw=goal[2])
             self._drive, self._t_drive = GuardedDrive(self.robot, goal, self._follower), self.robot.time
             self._phase = "drive"

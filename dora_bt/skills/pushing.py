@@ -64,12 +64,18 @@ CONTACT_N = 3.0  # N along the leaf's normal: the fingers touch it
 REFLEX_RISE = 15.0  # N in one control tick along the leaf's normal: an impact (a leaf's stick-slip: 8-12 N)
 REFLEX_BACK = 0.004  # m: the set-point behind the hand after an impact
 RADIAL_GIVE = 0.003  # m/s per N along the leaf
+VIA_BACK = 0.2  # m: the approach comes in along the leaf's normal from this far in front of the pre-contact
 IMPACT_SCALE, RECOVER_S = 0.1, 2.0  # the push's speed scale after an impact, and its recovery (s)  # N along the leaf's normal: the fingers touch it
 
 
-def _hand_rotation(d: np.ndarray) -> np.ndarray:
-    """Hand axes (columns) with z along ``d`` (horizontal) and y down, as at a grasp."""
+def _hand_rotation(d: np.ndarray, toward: np.ndarray | None = None, yaw: float = 0.0) -> np.ndarray:
+    """Hand axes (columns) with z along ``d`` (horizontal) and y down, as at a grasp; with
+    ``yaw`` (rad) z turned that much from ``d`` towards ``toward`` (x-y)."""
     z = np.array([d[0], d[1], 0.0]) / math.hypot(d[0], d[1])
+    if yaw and toward is not None:
+        sense = 1.0 if float(z[0] * toward[1] - z[1] * toward[0]) >= 0 else -1.0
+        c, s = math.cos(sense * yaw), math.sin(sense * yaw)
+        z = np.array([c * z[0] - s * z[1], s * z[0] + c * z[1], 0.0])
     y = -Z_WORLD
     return np.column_stack([np.cross(y, z), y, z])
 
@@ -93,8 +99,8 @@ class _PushLaw:
 
     avoid_collisions = True  # the arm-only IK keeps the arm's links off the leaf
 
-    def __init__(self, skill: "PushLeaf", robot: Robot, T_start: np.ndarray):
-        self.skill, self.robot = skill, robot
+    def __init__(self, skill: "PushLeaf", robot: Robot, T_start: np.ndarray, yaw: float = 0.0):
+        self.skill, self.robot, self.yaw = skill, robot, float(yaw)
         closed = skill.target.closed()
         self.h = skill.target.p_hinge_world[:2].copy()
         self.latch0, self.through0 = closed.latch_dir_world[:2].copy(), closed.n_open_world[:2].copy()
@@ -229,7 +235,7 @@ class _PushLaw:
                            f"it has not moved for {sk.stall_s:.0f} s, pushed with up to {self._stall_force:.0f} N")
                 return self.T_hold, False
         T = np.eye(4)
-        T[:3, :3], T[:3, 3] = _hand_rotation(d), self.p_cmd
+        T[:3, :3], T[:3, 3] = _hand_rotation(d, self.through0, self.yaw), self.p_cmd
         if self.angle >= sk.target_angle + sk.angle_margin:
             self.reached = True
             self._stop(T_world_hand, None, None)
@@ -262,8 +268,11 @@ class PushLeaf(Skill):
                  radial_gain: float = 1.0, stall_s: float = 3.0, backoff: float = 0.08,
                  reach: tuple[float, float] = (0.6, 0.95), bearing_max: float = math.radians(40.0),
                  base_speed: float = 0.2, base_turn_rate: float = 0.2, tare_samples: int = 10,
-                 timeout: float = 60.0):
+                 approach_yaws: tuple[float, ...] = (0.0, math.radians(25.0), math.radians(45.0)),
+                 move_timeout: float = 6.0, timeout: float = 60.0):
         super().__init__()
+        self.approach_yaws, self.move_timeout = tuple(approach_yaws), float(move_timeout)
+        self._yaw = 0.0
         if target.by != "leaf":
             raise InvalidSpec("PushLeaf", "target.by", target.by, "'leaf'")
         if not force_limit > 0:
@@ -298,14 +307,15 @@ class PushLeaf(Skill):
     def door_angle_est(self) -> float:
         return self.target.initial_angle if self._law is None else self._law.angle
 
-    def pre_contact_pose(self) -> np.ndarray:
-        """T_world_hand ``pre_contact`` m in front of the contact, the approach along the leaf's normal."""
+    def pre_contact_pose(self, yaw: float = 0.0) -> np.ndarray:
+        """T_world_hand ``pre_contact`` m in front of the contact along the leaf's normal,
+        the approach along it or turned ``yaw`` rad from it towards the doorway's way through."""
         closed = self.target.closed()
         latch0, through0 = closed.latch_dir_world[:2], closed.n_open_world[:2]
         p = self.target.p_handle_world
         _, d = _leaf_axes(latch0, through0, self.target.initial_angle)
         T = np.eye(4)
-        T[:3, :3] = _hand_rotation(d)
+        T[:3, :3] = _hand_rotation(d, through0, yaw)
         T[:3, 3] = p - np.array([d[0], d[1], 0.0]) * self.pre_contact
         return T
 
@@ -334,6 +344,20 @@ class PushLeaf(Skill):
         robot.command_base(v, w)
         return None
 
+    def _next_move(self, robot: Robot) -> None:
+        self._yaw = self._yaws.pop(0)
+        T = self.pre_contact_pose(self._yaw)
+        # by way of a pose farther in front of the face: the last leg goes straight in along
+        # the leaf's normal, and the arm does not sweep across the leaf on its way there
+        T_via = T.copy()
+        _, d = _leaf_axes(self.target.closed().latch_dir_world[:2], self.target.closed().n_open_world[:2],
+                          self.target.initial_angle)
+        T_via[:2, 3] -= d * VIA_BACK
+        self._via = MoveHand(T_via, tol_m=0.03, tol_rad=0.1, settle_s=0.0, timeout=self.move_timeout)
+        self._via.start(robot)
+        self._move = MoveHand(T, tol_m=0.01, tol_rad=0.05, settle_s=0.2, timeout=self.move_timeout)
+        self._move_started = False
+
     def _fail(self, robot: Robot, kind: str, message: str) -> SkillResult:
         self.fault_kind, self._fault_message = kind, message
         return SkillResult(FAILURE, f"push_leaf: {message}")
@@ -342,10 +366,19 @@ class PushLeaf(Skill):
         if self._move is None:
             if self._drive_in(robot) is None:
                 return SkillResult(RUNNING, "push_leaf: driving into the doorway")
-            self._move = MoveHand(self.pre_contact_pose(), tol_m=0.01, tol_rad=0.05, settle_s=0.2, timeout=12.0)
-            self._move.start(robot)
+            self._yaws = list(self.approach_yaws)
+            self._next_move(robot)
+        if self._law is None and not self._move_started:
+            r = self._via.poll(robot)
+            if r.status == RUNNING:
+                return SkillResult(RUNNING, f"push_leaf: in front of the leaf, {r.message}")
+            self._move.start(robot)  # on from where the via move got to, reached or not
+            self._move_started = True
         if self._law is None:
             r = self._move.poll(robot)
+            if r.status == FAILURE and self._yaws:
+                self._next_move(robot)  # the arm reaches further with the hand turned forward
+                return SkillResult(RUNNING, f"push_leaf: to the leaf, the hand turned {math.degrees(self._yaw):.0f} deg")
             if r.status == FAILURE:
                 robot.stop()
                 return self._fail(robot, "reach", f"the leaf's face out of reach: {r.message}")
@@ -353,7 +386,7 @@ class PushLeaf(Skill):
                 return SkillResult(RUNNING, f"push_leaf: to the leaf, {r.message}")
             T0 = robot.hand_pose()
             T0[:3, :3] = self._move.T_goal[:3, :3]  # the turn the law starts from (no jump)
-            self._law = _PushLaw(self, robot, T0)
+            self._law = _PushLaw(self, robot, T0, self._yaw)
             robot.run_hand_controller(self._law)
             return SkillResult(RUNNING, "push_leaf: touching the leaf")
         law = self._law

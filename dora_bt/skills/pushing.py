@@ -25,7 +25,12 @@ the leaf and lets the hand slide along it:
 
 Before the push the base drives straight in from the stand-off the planner reaches (in
 front of the doorway) to :func:`dora_bt.skills.target.leaf_push_base_pose` (in the
-doorway, clear of the open leaf), and the hand moves in front of the contact. During it
+doorway, clear of the open leaf), and the hand moves in front of the contact: straight
+there, square to the leaf; where the arm does not get there in ``2 * move_timeout`` s (it
+swept across the open leaf on 3 of 30 push doors and stopped short), by way of a pose
+``VIA_BACK`` m farther in front of the face (the last leg straight in along the leaf's
+normal), square and then turned ``approach_yaws`` towards the way through (the law keeps
+that turn). During it
 the base follows the hand as :class:`AdaptiveOpen`'s push does
 (:func:`dora_bt.skills.opening.follow_base`): into the doorway behind the leaf; it stops
 while the leaf holds the hand back (``F_n`` over ``push_force``, or after an impact).
@@ -64,7 +69,7 @@ CONTACT_N = 3.0  # N along the leaf's normal: the fingers touch it
 REFLEX_RISE = 15.0  # N in one control tick along the leaf's normal: an impact (a leaf's stick-slip: 8-12 N)
 REFLEX_BACK = 0.004  # m: the set-point behind the hand after an impact
 RADIAL_GIVE = 0.003  # m/s per N along the leaf
-VIA_BACK = 0.2  # m: the approach comes in along the leaf's normal from this far in front of the pre-contact
+VIA_BACK = 0.15  # m: the approach comes in along the leaf's normal from this far in front of the pre-contact
 IMPACT_SCALE, RECOVER_S = 0.1, 2.0  # the push's speed scale after an impact, and its recovery (s)  # N along the leaf's normal: the fingers touch it
 
 
@@ -345,18 +350,24 @@ class PushLeaf(Skill):
         return None
 
     def _next_move(self, robot: Robot) -> None:
-        self._yaw = self._yaws.pop(0)
+        self._yaw, via = self._yaws.pop(0)
         T = self.pre_contact_pose(self._yaw)
-        # by way of a pose farther in front of the face: the last leg goes straight in along
-        # the leaf's normal, and the arm does not sweep across the leaf on its way there
-        T_via = T.copy()
-        _, d = _leaf_axes(self.target.closed().latch_dir_world[:2], self.target.closed().n_open_world[:2],
-                          self.target.initial_angle)
-        T_via[:2, 3] -= d * VIA_BACK
-        self._via = MoveHand(T_via, tol_m=0.03, tol_rad=0.1, settle_s=0.0, timeout=self.move_timeout)
-        self._via.start(robot)
-        self._move = MoveHand(T, tol_m=0.01, tol_rad=0.05, settle_s=0.2, timeout=self.move_timeout)
-        self._move_started = False
+        if via:
+            # by way of a pose farther in front of the face: the last leg goes straight in
+            # along the leaf's normal, and the arm does not sweep across the leaf on its way
+            T_via = T.copy()
+            _, d = _leaf_axes(self.target.closed().latch_dir_world[:2], self.target.closed().n_open_world[:2],
+                              self.target.initial_angle)
+            T_via[:2, 3] -= d * VIA_BACK
+            self._via = MoveHand(T_via, tol_m=0.03, tol_rad=0.1, settle_s=0.0, timeout=self.move_timeout / 2)
+            self._via.start(robot)
+            self._move_started = False
+        else:
+            self._move_started = True
+        self._move = MoveHand(T, tol_m=0.01, tol_rad=0.05, settle_s=0.2,
+                              timeout=self.move_timeout if via else 2 * self.move_timeout)
+        if not via:
+            self._move.start(robot)
 
     def _fail(self, robot: Robot, kind: str, message: str) -> SkillResult:
         self.fault_kind, self._fault_message = kind, message
@@ -366,7 +377,9 @@ class PushLeaf(Skill):
         if self._move is None:
             if self._drive_in(robot) is None:
                 return SkillResult(RUNNING, "push_leaf: driving into the doorway")
-            self._yaws = list(self.approach_yaws)
+            # straight there square to the leaf; then by way of a pose in front of the face,
+            # square and turned forward
+            self._yaws = [(0.0, False)] + [(yaw, True) for yaw in self.approach_yaws]
             self._next_move(robot)
         if self._law is None and not self._move_started:
             r = self._via.poll(robot)

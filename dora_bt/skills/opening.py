@@ -154,6 +154,9 @@ class _OpenLaw:
             self._impact = (t, math.degrees(out.door_angle_est), rise2)
             if whole_body:
                 self._arm_only, whole_body = True, False
+                # The whole-body IK left the hand's roll about the bar to the grip: the arm
+                # alone takes the roll the hand has now, not turn it back against the door.
+                self.R0 = _rotation(Z_WORLD, out.hand_yaw_world).T @ T_world_hand[:3, :3]
                 self.events.append(f"impact: |F| rose {rise2:.0f} N in 20 ms; base stopped, arm only")
         if scale < 0.25 and f_norm > 0.6 * self.skill.force_limit and not out.taring:
             # Held back by the force (the door stopped moving): a person pushing it shut

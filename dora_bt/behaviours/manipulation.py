@@ -71,6 +71,26 @@ class SkillChain(RobotBehaviour):
 _TARGET = {"target": PortInformation(data_type=skills.DoorTarget, description="the door as perceived (DoorTarget)")}
 
 
+class ForceSkillChain(SkillChain):
+    """A SkillChain whose skill runs a force law: it keeps the law's ``peak_force_n`` and
+    passes the law's events on as the node's."""
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.peak_force_n: float | None = None
+        self._events_seen = 0
+
+    def initialise(self) -> None:
+        self.peak_force_n, self._events_seen = 0.0, 0
+        super().initialise()
+
+    def on_poll(self, skill, result) -> None:
+        self.peak_force_n = max(self.peak_force_n or 0.0, skill.peak_force_n)  # every 100 Hz control step
+        for text in skill.events[self._events_seen:]:
+            self.event(text)
+        self._events_seen = len(skill.events)
+
+
 class Grasp(SkillChain):
     """Pre-grasp in front of the lever bar, move in, close; FAILURE on a miss (the fingers
     close on nothing), after opening the gripper and backing off."""
@@ -93,7 +113,7 @@ class Grasp(SkillChain):
         return status
 
 
-class Unlatch(SkillChain):
+class Unlatch(ForceSkillChain):
     """Press the lever down along its arc (the gripper rolls with it) until the door gives;
     press further and test again while it does not, up to the lever's stop. FAILURE,
     after letting go, on a latch that does not release, a lever too stiff for the grip or
@@ -108,26 +128,14 @@ class Unlatch(SkillChain):
     }
     OUTPUT_PORTS: dict = {}
 
-    def __init__(self, name: str, **kwargs):
-        super().__init__(name=name, **kwargs)
-        self.peak_force_n: float | None = None
-        self._events_seen = 0
-
     def make_skills(self):
-        self.peak_force_n, self._events_seen = 0.0, 0
         return [skills.Unlatch(self.get_input("target"), angle=float(self.get_input("angle")),
                                max_angle=float(self.get_input("max_angle")),
                                press_force=float(self.get_input("press_force")),
                                give_force=float(self.get_input("give_force")))]
 
-    def on_poll(self, skill, result) -> None:
-        self.peak_force_n = max(self.peak_force_n or 0.0, skill.peak_force_n)
-        for text in skill.events[self._events_seen:]:
-            self.event(text)
-        self._events_seen = len(skill.events)
 
-
-class AdaptiveOpen(SkillChain):
+class AdaptiveOpen(ForceSkillChain):
     """Open along the adaptive arc (whole-body, 100 Hz) to ``target_angle_deg`` (the door's
     angle: a door left ajar, ``target.initial_angle``, has the rest of the way to go); on the
     force limit or a lost grasp it lets go, backs off and fails, writing ``fault``."""
@@ -145,10 +153,8 @@ class AdaptiveOpen(SkillChain):
         self.force_limit = 80.0
         self.control_output = None  # the last ControlOutput, for the recorder
         self.last_wrench_world = None
-        self.peak_force_n: float | None = None
 
     def make_skills(self):
-        self.peak_force_n, self._events_seen = 0.0, 0
         self.force_limit = float(self.get_input("force_limit"))
         config = AdaptiveConfig(force_feedback=bool(self.get_input("force_feedback")))
         target = self.get_input("target")
@@ -160,17 +166,14 @@ class AdaptiveOpen(SkillChain):
     def on_poll(self, skill, result) -> None:
         self.control_output = skill.last_output
         self.last_wrench_world = self.robot.wrench().force_world
-        self.peak_force_n = max(self.peak_force_n or 0.0, skill.peak_force_n)  # every 100 Hz control step
-        for text in skill.events[self._events_seen:]:
-            self.event(text)
-        self._events_seen = len(skill.events)
+        super().on_poll(skill, result)
         if result.status == skills.FAILURE:
             self._set_output("fault", skill.fault_kind or "failure")
         elif result.status == skills.SUCCESS:
             self._set_output("fault", "")
 
 
-class PushLeaf(SkillChain):
+class PushLeaf(ForceSkillChain):
     """Push a push door that stands too far open to grasp (``target.by == "leaf"``, from
     :class:`DetectHandle` with ``push_leaf``) open by its leaf: the closed fingers push the
     leaf's face near its free edge, the push force normal to the leaf regulated, the hand
@@ -186,22 +189,10 @@ class PushLeaf(SkillChain):
     }
     OUTPUT_PORTS: dict = {}
 
-    def __init__(self, name: str, **kwargs):
-        super().__init__(name=name, **kwargs)
-        self.peak_force_n: float | None = None
-        self._events_seen = 0
-
     def make_skills(self):
-        self.peak_force_n, self._events_seen = 0.0, 0
         return [skills.PushLeaf(self.get_input("target"), force_limit=float(self.get_input("force_limit")),
                                 push_force=float(self.get_input("push_force")),
                                 target_angle=np.deg2rad(float(self.get_input("target_angle_deg"))))]
-
-    def on_poll(self, skill, result) -> None:
-        self.peak_force_n = max(self.peak_force_n or 0.0, skill.peak_force_n)
-        for text in skill.events[self._events_seen:]:
-            self.event(text)
-        self._events_seen = len(skill.events)
 
 
 class OpensBy(RobotBehaviour):

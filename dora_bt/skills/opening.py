@@ -23,7 +23,7 @@ from ..control import (
 from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
 from .grasping import Release, _let_go_text
-from .skill import FAILURE, GRIPPER_OPEN, RUNNING, SUCCESS, Skill, SkillResult
+from .skill import FAILURE, GRIPPER_OPEN, RUNNING, SUCCESS, LawSkill, SkillResult
 from .target import Z_WORLD, DoorTarget, _rotation
 
 
@@ -248,7 +248,7 @@ def follow_base(robot: Robot, p_hand_world: np.ndarray, reach: tuple[float, floa
     robot.command_base(max(-speed, min(speed, v)), max(-turn_rate, min(turn_rate, w)))
 
 
-class AdaptiveOpen(Skill):
+class AdaptiveOpen(LawSkill):
     """Open the door along the adaptive arc (thesis eq. 3-11, :mod:`dora_bt.control`).
 
     The law runs inside the robot's control loop (``robot.run_hand_controller``, 100 Hz),
@@ -353,14 +353,6 @@ class AdaptiveOpen(Skill):
     @property
     def door_angle_est(self) -> float:
         return 0.0 if self.last_output is None else float(self.last_output.door_angle_est)
-
-    @property
-    def peak_force_n(self) -> float:
-        return 0.0 if self._law is None else self._law.peak_force
-
-    @property
-    def events(self) -> list[str]:
-        return [] if self._law is None else self._law.events
 
     def _start(self, robot: Robot) -> None:
         T0 = self.T_start if self.T_start is not None else robot.hand_pose()

@@ -61,7 +61,7 @@ from ..control import WrenchConditioner
 from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
 from .opening import follow_base
-from .skill import FAILURE, RUNNING, SUCCESS, MoveHand, Skill, SkillResult
+from .skill import FAILURE, RUNNING, SUCCESS, LawSkill, MoveHand, SkillResult
 from .target import Z_WORLD, DoorTarget, leaf_push_base_pose
 
 SETTLE_TICKS = 30  # control ticks (0.3 s) the hand rests before the wrist is tared
@@ -253,7 +253,7 @@ class _PushLaw:
         return T, False
 
 
-class PushLeaf(Skill):
+class PushLeaf(LawSkill):
     """Push a push door's leaf open by its face (module docstring): close the fingers, move
     the hand (arm only) ``pre_contact`` m in front of the contact point
     (``target.p_handle_world`` on the robot's face of the leaf, ``target.by == "leaf"``),
@@ -299,14 +299,6 @@ class PushLeaf(Skill):
         self._move: MoveHand | None = None
         self._fault_message = ""
         self._t_fault: float | None = None
-
-    @property
-    def peak_force_n(self) -> float:
-        return 0.0 if self._law is None else self._law.peak_force
-
-    @property
-    def events(self) -> list[str]:
-        return [] if self._law is None else self._law.events
 
     @property
     def door_angle_est(self) -> float:

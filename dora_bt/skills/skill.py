@@ -91,6 +91,21 @@ class Skill:
         raise NotImplementedError
 
 
+class LawSkill(Skill):
+    """A skill whose work is a HandController (``self._law``) in the robot's 100 Hz loop:
+    its peak force (N) and its events are the law's."""
+
+    _law = None
+
+    @property
+    def peak_force_n(self) -> float:
+        return 0.0 if self._law is None else self._law.peak_force
+
+    @property
+    def events(self) -> list[str]:
+        return [] if self._law is None else self._law.events
+
+
 class MoveHand(Skill):
     """Move the hand to a fixed pose (rate-limited Cartesian set-point) and settle.
 

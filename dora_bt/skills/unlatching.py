@@ -18,11 +18,11 @@ from ..control import WrenchConditioner, force_governor
 from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
 from .grasping import Release, _let_go_text
-from .skill import FAILURE, RUNNING, SUCCESS, Skill, SkillResult
+from .skill import FAILURE, RUNNING, SUCCESS, LawSkill, SkillResult
 from .target import Z_WORLD, DoorTarget, _rotation, resolve_grasp_yaw
 
 
-class Unlatch(Skill):
+class Unlatch(LawSkill):
     """Press the lever down along its arc until the door gives, feeling for the latch.
 
     The lever's release angle is not known to the robot (DoorSpec's doors release
@@ -74,14 +74,6 @@ class Unlatch(Skill):
     @property
     def lever_angle_cmd(self) -> float:
         return 0.0 if self._law is None else self._law.theta
-
-    @property
-    def peak_force_n(self) -> float:
-        return 0.0 if self._law is None else self._law.peak_force
-
-    @property
-    def events(self) -> list[str]:
-        return [] if self._law is None else self._law.events
 
     def pose_at(self, theta: float, give: float = 0.0) -> np.ndarray:
         """The hand with the lever turned down ``theta`` rad, moved ``give`` m the way the

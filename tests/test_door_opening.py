@@ -197,28 +197,25 @@ PULL_CASES = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(PULL_CASES))
-def test_a_right_hinged_pull_sweeps_the_wrist_through_its_singularity(case, capsys):
+def _mission(args: str, capsys) -> dict:
+    """The default mission in a random room, as ``dora-bt run --scene random ARGS --json`` prints it."""
     from dora_bt import cli
 
-    argv = ["run", "--scene", "random", *PULL_CASES[case].split(), "--no-record", "--json"]
-    assert cli.main(argv) == 0
+    assert cli.main(["run", "--scene", "random", *args.split(), "--no-record", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "SUCCESS", out["reason"]
     assert out["door_angle_deg"] >= 90.0
-    assert out["peak_force_n"] <= 80.0
+    return out
+
+
+@pytest.mark.parametrize("case", sorted(PULL_CASES))
+def test_a_right_hinged_pull_sweeps_the_wrist_through_its_singularity(case, capsys):
+    assert _mission(PULL_CASES[case], capsys)["peak_force_n"] <= 80.0
 
 
 @pytest.mark.parametrize("case", sorted(UNLATCH_CASES))
 def test_unlatch_tests_the_door_before_it_blames_the_lever(case, capsys):
-    from dora_bt import cli
-
-    argv = ["run", "--scene", "random", *UNLATCH_CASES[case].split(), "--no-record", "--json"]
-    assert cli.main(argv) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["status"] == "SUCCESS", out["reason"]
-    assert out["door_angle_deg"] >= 90.0
-    assert out["peak_force_n"] <= 88.0
+    assert _mission(UNLATCH_CASES[case], capsys)["peak_force_n"] <= 88.0
 
 
 @pytest.mark.parametrize("fault, kind, words", [

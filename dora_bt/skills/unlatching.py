@@ -44,8 +44,8 @@ class Unlatch(LawSkill):
     spring alone would need more than ``press_force`` before any lever releases
     (``"lever too stiff"``: the force grew with the press from the start, instead of
     jumping at a stop, and the door does not give at the angle reached: a stiff lever
-    may have released its latch on the way), or when the F/T sensor falls silent. ``fault_kind`` names which:
-    ``"latched"``, ``"stiff_lever"``, ``"ft_silent"``.
+    may have released its latch on the way), or when the F/T sensor falls silent.
+    ``fault_kind`` names which: ``"latched"``, ``"stiff_lever"``, ``"ft_silent"``.
     """
 
     name = "unlatch"

@@ -191,8 +191,7 @@ class DoorNames:
     static_boxes: tuple = field(default=())  # (name, half-size) of wall/casing geoms for the map
 
 
-
-def lever_springref(stiffness: float, length: float) -> float:
+def lever_springref(stiffness: float, length: float, gravity: float = 9.81) -> float:
     """The lever spring's rest angle (rad, below 0: wound up at the upper stop).
 
     A real lever's return spring holds it level: its wind-up at the stop carries the
@@ -202,8 +201,9 @@ def lever_springref(stiffness: float, length: float) -> float:
     many doors, which were then unlatched from the start and their levers at their
     stops before the robot touched them.
     """
-    weight = 2 * LEVER_BAR_MASS * 9.81 * length / 2
+    weight = 2 * LEVER_BAR_MASS * gravity * length / 2
     return -(LEVER_PRELOAD + weight / stiffness)
+
 
 def add_door_assembly(
     mj: "mujoco.MjSpec",
@@ -297,7 +297,7 @@ def add_door_assembly(
         axis=[0.0, hs, 0.0],
         range=[0.0, spec.release_angle + 0.3],
         limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-        springref=lever_springref(spec.lever_stiffness, L),
+        springref=lever_springref(spec.lever_stiffness, L, -float(mj.option.gravity[2])),
         armature=0.002,
     )
     lever_joint.stiffness[0] = spec.lever_stiffness

@@ -71,7 +71,8 @@ class FaultInjector:
             lever = m.joint(door.lever_joint)
             m.jnt_stiffness[lever.id] = stiff.stiffness
             # the spring's wind-up carries the lever's weight as the stiffer spring's does
-            m.qpos_spring[lever.qposadr[0]] = lever_springref(stiff.stiffness, door.spec.handle_length)
+            m.qpos_spring[lever.qposadr[0]] = lever_springref(stiff.stiffness, door.spec.handle_length,
+                                                             -float(m.opt.gravity[2]))
         self._obstacle = m.body(OBSTACLE_BODY).mocapid[0] if self.get(F.PathObstacle) else None
         rng = np.random.default_rng([int(seed), 0xFA17])
         self._rng = rng

@@ -23,7 +23,7 @@ from ..control import (
 from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
 from .grasping import Release, _let_go_text
-from .skill import FAILURE, GRIPPER_OPEN, RUNNING, SUCCESS, LawSkill, SkillResult
+from .skill import FAILURE, GRIPPER_OPEN, RUNNING, SUCCESS, ForceLaw, LawSkill, SkillResult
 from .target import Z_WORLD, DoorTarget, _rotation
 
 
@@ -45,7 +45,7 @@ class OpenTrace:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
 
 
-class _OpenLaw:
+class _OpenLaw(ForceLaw):
     """The :class:`dora_bt.world.HandController` run inside the robot's control loop."""
 
     REFLEX_RISE = 25.0  # N over two samples (20 ms): an impact, not the pads' 8-12 N stick-slip
@@ -104,12 +104,8 @@ class _OpenLaw:
         return np.zeros(3) if excess <= 0 else 0.003 * excess * force / f
 
     def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
-        sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        sample, f_norm = self.sense(wrench, t)
         force = sample.force_world
-        f_norm = math.hypot(*force)
-        self.peak_force = max(self.peak_force, f_norm)
-        if sample.event:
-            self.events.append(sample.event)
         whole_body = self.skill.base == "whole_body" and not self._arm_only
         if self.T_hold is not None:
             self.T_hold[:3, 3] += self._yield(force, dt) * dt

@@ -61,7 +61,7 @@ from ..control import WrenchConditioner
 from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
 from .opening import follow_base
-from .skill import FAILURE, RUNNING, SUCCESS, LawSkill, MoveHand, SkillResult
+from .skill import FAILURE, RUNNING, SUCCESS, ForceLaw, LawSkill, MoveHand, SkillResult
 from .target import Z_WORLD, DoorTarget, leaf_push_base_pose
 
 SETTLE_TICKS = 30  # control ticks (0.3 s) the hand rests before the wrist is tared
@@ -99,7 +99,7 @@ def _leaf_axes(latch0, through0, angle: float) -> tuple[np.ndarray, np.ndarray]:
     return c * latch0 + s * through0, -s * latch0 + c * through0
 
 
-class _PushLaw:
+class _PushLaw(ForceLaw):
     """The :class:`dora_bt.interface.HandController` of :class:`PushLeaf` (module docstring)."""
 
     avoid_collisions = True  # the arm-only IK keeps the arm's links off the leaf
@@ -167,12 +167,8 @@ class _PushLaw:
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = self.R_start, self.p_cmd
             return T, False
-        sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        sample, f_norm = self.sense(wrench, t)
         f = sample.force_world
-        f_norm = math.hypot(*f)
-        self.peak_force = max(self.peak_force, f_norm)
-        if sample.event:
-            self.events.append(sample.event)
         if self.T_hold is not None:
             return self.T_hold, False
         p_hand = T_world_hand[:3, 3]

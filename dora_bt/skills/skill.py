@@ -91,6 +91,21 @@ class Skill:
         raise NotImplementedError
 
 
+class ForceLaw:
+    """Mixin of the force laws that :class:`LawSkill` runs: ``self.force`` (a
+    :class:`dora_bt.control.WrenchConditioner`), ``self.peak_force`` (N) and ``self.events``."""
+
+    def sense(self, wrench, t: float):
+        """The conditioned reading of ``wrench`` at ``t`` and its norm (N); the peak and the
+        conditioner's events kept."""
+        sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        f_norm = math.hypot(*sample.force_world)
+        self.peak_force = max(self.peak_force, f_norm)
+        if sample.event:
+            self.events.append(sample.event)
+        return sample, f_norm
+
+
 class LawSkill(Skill):
     """A skill whose work is a HandController (``self._law``) in the robot's 100 Hz loop:
     its peak force (N) and its events are the law's."""

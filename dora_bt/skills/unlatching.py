@@ -18,7 +18,7 @@ from ..control import WrenchConditioner, force_governor
 from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
 from .grasping import Release, _let_go_text
-from .skill import FAILURE, RUNNING, SUCCESS, LawSkill, SkillResult
+from .skill import FAILURE, RUNNING, SUCCESS, ForceLaw, LawSkill, SkillResult
 from .target import Z_WORLD, DoorTarget, _rotation, resolve_grasp_yaw
 
 
@@ -130,7 +130,7 @@ class Unlatch(LawSkill):
         robot.stop()
 
 
-class _UnlatchLaw:
+class _UnlatchLaw(ForceLaw):
     """:class:`Unlatch`'s press-and-feel, a HandController run in the robot's 100 Hz loop.
 
     Phases: ``tare`` (hold still, capture the sensor's bias), ``press`` (turn the lever
@@ -208,12 +208,9 @@ class _UnlatchLaw:
 
     def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
         sk = self.skill
-        sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        sample, f = self.sense(wrench, t)
+        self.f_norm = f
         test = self.force_test.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
-        f = self.f_norm = float(np.linalg.norm(sample.force_world))
-        if sample.event:
-            self.events.append(sample.event)
-        self.peak_force = max(self.peak_force, f)
         if self.phase == "hold" or self.gave:
             return self.T_goal, False
         if self.phase not in ("tare", "retare"):  # a tare holds the set-point still

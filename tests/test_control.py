@@ -257,3 +257,13 @@ def test_grasp_monitor_reports_a_lost_grasp_within_0_2_s(width, hand_to_handle):
     first = next(s for s in (monitor.update(t, np.zeros(3), width, hand_to_handle) for t in stamps) if not s.ok)
     assert first.state is GraspState.LOST_GRASP
     assert first.stamp - stamps[0] <= 0.2
+
+
+@pytest.mark.parametrize("grasp_width", [0.0029, -0.0003], ids=["closing", "closed"])
+def test_grasp_monitor_takes_a_grasp_handed_over_empty_for_lost(grasp_width):
+    # A bar that slipped out just before the monitor starts hands it fingers at 3 mm or at a
+    # hair below 0: 4 mm "below the grasp" never comes; below min_width the grip holds nothing.
+    monitor = GraspMonitor(grasp_width=grasp_width, width_drop=0.004, min_width=0.006)
+    states = [monitor.update(i * DT, np.zeros(3), grasp_width) for i in range(20)]
+    assert not states[-1].ok and states[-1].state is GraspState.LOST_GRASP
+    assert GraspMonitor(grasp_width=grasp_width, width_drop=0.004).update(0.0, np.zeros(3), grasp_width).ok

@@ -157,8 +157,8 @@ def test_a_lever_that_releases_late_is_pressed_further_until_the_door_gives(door
     assert max(unlatch.peak_force_n, seq.skill("adaptive_open").peak_force_n) <= 88.0
 
 
-# Two episodes of the clean campaign (commit 6c680d6's 1000, episodes 256 and 904), as its
-# report printed them, rounded. Both failed in Unlatch with the latch released:
+# Episodes of the clean campaign, as its report printed them, rounded. The first two (commit
+# 6c680d6's 1000, episodes 256 and 904) failed in Unlatch with the latch released:
 UNLATCH_CASES = {
     # a stiff spring (4.9 N m/rad) whose latch frees at 6 deg, pressed to its stop, 70 N,
     # before any test: "lever too stiff"
@@ -176,6 +176,16 @@ UNLATCH_CASES = {
     "--door closer=5.1416 --door release_angle=0.6989 --door lever_stiffness=1.6559 "
     "--look wall=0.8218,0.9163,0.9174 --look casing=0.7793,0.6888,0.5312 --look leaf=0.5570,0.7314,0.3982 "
     "--look handle=0.4048,0.5143,0.7116 --noise depth_k=0.0087",
+    # commit ac79cdf's 1000, episode 106, a false success: pressed to 29 deg, 4 short of the
+    # release, the door held the give test just under its 30 N for 12 s while the bar crept out
+    # of the fingers; the hand's 20 mm off the bar read as the door's give, and AdaptiveOpen
+    # "opened" to 138 deg with the fingers closed on nothing
+    "latched-door-held-under-the-give-force": "--seed 465537921 --start=3.1549,-0.3155,1.0889 "
+    "--door width=0.9633 --door height=2.2401 --door thickness=0.0449 --door mass=16.1252 --door hinge=left "
+    "--door opens=pull --door handle_height=1.1781 --door handle_length=0.1122 --door damping=23.7457 "
+    "--door friction=6.3637 --door closer=4.3137 --door release_angle=0.5805 --door lever_stiffness=2.0175 "
+    "--look wall=0.8883,0.8500,0.8136 --look casing=0.8803,0.9806,0.5054 --look leaf=0.2572,0.5180,0.3295 "
+    "--look handle=0.6176,0.2323,0.3386 --noise depth_k=0.0052",
 }
 
 

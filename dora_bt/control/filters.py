@@ -140,8 +140,10 @@ class GraspMonitor:
 
     * force limit: ``|force| > force_limit`` (N; feed the filtered, tared force);
     * lost grasp: the fingers closed more than ``width_drop`` (m) below
-      ``grasp_width`` (the handle slipped out and the fingers collapsed), or the
-      hand-to-handle distance grew beyond ``max_slip`` (m).
+      ``grasp_width`` (the handle slipped out and the fingers collapsed), or below
+      ``min_width`` (m; an empty grip, whatever width the fingers started at: a grasp
+      handed over already collapsing is lost), or the hand-to-handle distance grew
+      beyond ``max_slip`` (m).
     """
 
     def __init__(
@@ -152,16 +154,22 @@ class GraspMonitor:
         width_drop: float = 0.004,
         max_slip: float = 0.03,
         persist_s: float = 0.05,
+        min_width: float = 0.0,
     ):
-        for name, value in (("grasp_width", grasp_width), ("force_limit", force_limit),
-                            ("width_drop", width_drop), ("max_slip", max_slip)):
+        for name, value in (("force_limit", force_limit), ("width_drop", width_drop), ("max_slip", max_slip)):
             if not value > 0:
                 raise InvalidSpec("GraspMonitor", name, value, "> 0")
+        # The fingers' width as measured: an empty grip reads about 0, a hair below it too.
+        if not math.isfinite(grasp_width):
+            raise InvalidSpec("GraspMonitor", "grasp_width", grasp_width, "a finite width (m)")
+        if not 0 <= min_width < 0.1:
+            raise InvalidSpec("GraspMonitor", "min_width", min_width, "in [0, 0.1) m")
         if not 0 <= persist_s < 0.2:
             raise InvalidSpec("GraspMonitor", "persist_s", persist_s, "in [0, 0.2) s")
         self.grasp_width = float(grasp_width)
         self.force_limit = float(force_limit)
         self.width_drop = float(width_drop)
+        self.min_width = float(min_width)
         self.max_slip = float(max_slip)
         self.persist_s = float(persist_s)
         self._since: dict[GraspState, float] = {}
@@ -178,6 +186,7 @@ class GraspMonitor:
             GraspState.FORCE_LIMIT: (force > self.force_limit, f"|F|={force:.1f} N > limit {self.force_limit:.1f} N"),
             GraspState.LOST_GRASP: (
                 gripper_width < self.grasp_width - self.width_drop
+                or gripper_width < self.min_width
                 or (hand_to_handle is not None and hand_to_handle > self.max_slip),
                 f"gripper width {gripper_width * 1e3:.1f} mm (grasped at {self.grasp_width * 1e3:.1f} mm)"
                 + ("" if hand_to_handle is None else f", hand-to-handle {hand_to_handle * 1e3:.1f} mm"),

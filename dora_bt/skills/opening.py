@@ -60,9 +60,12 @@ class _OpenLaw(ForceLaw):
         self.T_hold: np.ndarray | None = None
         self.force = WrenchConditioner(cfg.tare_samples)
         # The pads creep into the bar by a few mm under the 40 N grip and the lever's
-        # roll; a handle that slipped out lets the fingers collapse to ~0.
+        # roll; a handle that slipped out lets the fingers collapse to ~0. Below
+        # ``lost_width`` the grasp is lost, whatever width the opening started from (a
+        # bar that slipped out during the unlatch hands over fingers already closing).
         drop = max(0.004, grasp_width - skill.lost_width)
-        self.monitor = GraspMonitor(grasp_width, force_limit=skill.force_limit, width_drop=drop, persist_s=0.03)
+        self.monitor = GraspMonitor(grasp_width, force_limit=skill.force_limit, width_drop=drop, persist_s=0.03,
+                                    min_width=skill.lost_width)
         self.fault: str | None = None
         self.fault_kind: str | None = None
         self.fault_time: float | None = None

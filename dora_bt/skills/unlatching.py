@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from ..control import WrenchConditioner, force_governor
+from ..control import GraspMonitor, WrenchConditioner, force_governor
 from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
 from .grasping import Release, _let_go_text
@@ -36,7 +36,9 @@ class Unlatch(LawSkill):
        not: the arm's stiffness turns a few mm into ``give_force`` N and the test stops;
     3. no give: back to the pressed pose, press ``step`` rad further, test again, up to
        ``max_angle`` or the lever's end stop, felt as the force reaching ``press_force``
-       before the press did.
+       before the press did. A test that has not travelled ``give_travel`` within
+       ``TEST_S`` s found no give either: a latched door held just under ``give_force``
+       does not stop the test by itself, and the bar creeps out of the fingers.
 
     Success once the door gave; the hand holds there (``T_pressed``), lever pressed.
     Failure, after letting go and backing off, when the door does not give with the
@@ -44,8 +46,9 @@ class Unlatch(LawSkill):
     spring alone would need more than ``press_force`` before any lever releases
     (``"lever too stiff"``: the force grew with the press from the start, instead of
     jumping at a stop, and the door does not give at the angle reached: a stiff lever
-    may have released its latch on the way), or when the F/T sensor falls silent.
-    ``fault_kind`` names which: ``"latched"``, ``"stiff_lever"``, ``"ft_silent"``.
+    may have released its latch on the way), when the fingers collapse (the bar slipped
+    out of them: ``"grasp lost"``), or when the F/T sensor falls silent. ``fault_kind``
+    names which: ``"latched"``, ``"stiff_lever"``, ``"lost_grasp"``, ``"ft_silent"``.
     """
 
     name = "unlatch"
@@ -145,6 +148,10 @@ class _UnlatchLaw(ForceLaw):
     # reading the settling as 30-45 N of resistance on doors that had released.
     SETTLE_S = 0.3
     NORM_CAP = 80.0  # N: whatever the direction, a press stops at this |F| (the mission's force limit)
+    # s: a give test that has not travelled give_travel by then found no give. A released
+    # door follows at give_speed under the hinge's friction (1-2 s, ramp included).
+    TEST_S = 5.0
+    LOST_WIDTH = 0.006  # m: fingers closed below this hold nothing (AdaptiveOpen's lost_width)
 
     def __init__(self, skill: Unlatch, robot: Robot):
         self.skill, self.robot = skill, robot
@@ -167,6 +174,11 @@ class _UnlatchLaw(ForceLaw):
         self._p_test0: np.ndarray | None = None
         self._scale = 1.0
         self._over = 0
+        # The pads creep into the bar under the grip and the lever's roll; a bar that
+        # slipped out lets the fingers collapse.
+        width0 = robot.gripper_width()
+        self.grip = GraspMonitor(width0, force_limit=math.inf, width_drop=max(0.004, width0 - self.LOST_WIDTH),
+                                 min_width=self.LOST_WIDTH)
 
     COMPLY = 0.0005  # m/(N s): the set-point gives way along the bar to the bar's pull
 
@@ -218,6 +230,10 @@ class _UnlatchLaw(ForceLaw):
         if sample.stale_s > self.force.silent_after:
             self._fail("ft_silent", f"F/T sensor silent: no new reading for {sample.stale_s:.2f} s")
             return self.T_goal, False
+        grip = self.grip.update(t, sample.force_world, self.robot.gripper_width())
+        if not grip.ok:
+            self._fail("lost_grasp", f"grasp lost: {grip.message}, the bar slipped out of the fingers")
+            return self.T_goal, False
         if self.phase == "retare" and t - self._t_phase < self.SETTLE_S:
             self.force_test = WrenchConditioner(tare_samples=round(self.TARE_S * 100))
             return self.T_goal, False
@@ -261,9 +277,10 @@ class _UnlatchLaw(ForceLaw):
                                    f"{math.degrees(self.theta):.0f} deg")
                 return self.T_goal, False
             self._over = self._over + 1 if f >= sk.give_force else 0
-            if self._over >= 2 or f >= 1.5 * sk.give_force or self.give >= sk.give_travel + 0.015:
+            if self._over >= 2 or f >= 1.5 * sk.give_force or self.give >= sk.give_travel + 0.015 \
+                    or t - self._t_phase > self.TEST_S:
                 self.events.append(f"no give at lever {math.degrees(self.theta):.0f} deg: {travelled * 1e3:.1f} mm "
-                                   f"under {f:.0f} N")
+                                   f"in {t - self._t_phase:.1f} s under {f:.0f} N")
                 self._over = 0
                 self._enter("return", t)
                 return self.T_goal, False
@@ -309,7 +326,7 @@ class _UnlatchLaw(ForceLaw):
             # the way (a stiff lever with a small release angle). The door's give decides.
             self._stiff = (f"lever too stiff: {forces[-1]:.0f} N at {math.degrees(self.theta):.0f} deg "
                            f"of press, the force growing {slope * 0.0175:.1f} N/deg from the start, "
-                           f"and the latch has not released")
+                           f"and the latch did not release (the door does not give)")
             self.events.append(f"lever stiff at about {math.degrees(self.theta):.0f} deg: testing the door's give")
         else:
             self.events.append(f"lever at its stop at about {math.degrees(self.theta):.0f} deg")

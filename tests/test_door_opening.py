@@ -228,6 +228,29 @@ def test_unlatch_tests_the_door_before_it_blames_the_lever(case, capsys):
     assert _mission(UNLATCH_CASES[case], capsys)["peak_force_n"] <= 88.0
 
 
+def test_unlatch_does_not_take_the_grasp_preload_for_the_lever(door_world):
+    # A bar seen 3 mm low of where it is: the fingers close with their centre above it, push
+    # it onto its rest stop and leave the arm loaded against it (3 mm, about 30 N). Tared in,
+    # that preload read as the lever's resistance as the press relieved it: a stiff lever on
+    # a short bar "met" 70 N at 43 deg and failed "lever too stiff" (clean episodes 250, 337,
+    # 442 of commit ac79cdf's 1000). It releases at 0.6 rad, under 70 N of spring alone.
+    world = door_world("pull", lever_stiffness=4.5, release_angle=0.6, handle_length=0.10)
+    est, true = _target(world)
+    est = DoorTarget(est.p_handle_world + np.array([0.0, 0.0, 0.003]), est.lever_dir_world, est.n_open_world,
+                     est.p_hinge_world, est.opens, est.handle_length)
+    world.reset(base_pose=standoff_base_pose(true))
+    robot = world.robot
+    yaw = resolve_grasp_yaw(est, None)
+    for skill in (ApproachPreGrasp(est, 0.15, yaw), MoveIn(est, yaw), Grasp()):
+        assert run_skill(robot, skill).status == "success"
+    assert robot.hand_pose()[2, 3] - robot.hand_pose_commanded()[2, 3] < -0.002  # held down by the bar
+    unlatch = Unlatch(est, yaw=yaw)
+    result = run_skill(robot, unlatch)
+    assert result.status == "success", result.message
+    assert world.truth.door().latch_engaged is False
+    assert unlatch.peak_force_n <= 80.0
+
+
 @pytest.mark.parametrize("fault, kind, words", [
     ("locked_door", "latched", "latch did not release"),
     ("stiff_lever", "stiff_lever", "lever too stiff"),

@@ -52,6 +52,7 @@ class Unlatch(LawSkill):
     """
 
     name = "unlatch"
+    MAX_DEFLECTION = 0.01  # m: a hand further off its set-point is not resting on the bar (it is moving)
 
     def __init__(self, target: DoorTarget, angle: float = 0.5, rate: float = 0.6, yaw: float | None = None,
                  step: float = 0.15, max_angle: float = 1.3, press_force: float = 70.0, give_force: float = 30.0,
@@ -99,12 +100,19 @@ class Unlatch(LawSkill):
         return a / np.linalg.norm(a)
 
     def _start(self, robot: Robot) -> None:
-        # Start from the commanded grasp pose, not the measured one: the set-point is
-        # where the bar is believed to be, the measurement sags under the lever spring.
+        # Start from the grasp pose as commanded, moved by the hand's deflection from its
+        # set-point. Fingers that closed on a bar off their centre push it onto its rest
+        # stop, and the arm stays loaded against it (2 mm and 30 N seen): tared in, that
+        # preload reads as the lever's resistance once the press relieves it, and a press
+        # "met" 70 N with the spring giving 40. Where the bar holds the hand, it does not.
         self.T_grasp = self.target.grasp_pose(self.yaw)
+        deflection = robot.hand_pose()[:3, 3] - robot.hand_pose_commanded()[:3, 3]
+        shifted = float(np.linalg.norm(deflection)) <= self.MAX_DEFLECTION
+        if shifted:
+            self.T_grasp[:3, 3] += deflection
         self.T_pressed = None
         self.fault_kind, self._release = None, None
-        self._law = _UnlatchLaw(self, robot)
+        self._law = _UnlatchLaw(self, robot, settle=shifted and float(np.linalg.norm(deflection)) > 5e-4)
         robot.run_hand_controller(self._law)
 
     def _poll(self, robot: Robot) -> SkillResult:
@@ -153,8 +161,9 @@ class _UnlatchLaw(ForceLaw):
     TEST_S = 5.0
     LOST_WIDTH = 0.006  # m: fingers closed below this hold nothing (AdaptiveOpen's lost_width)
 
-    def __init__(self, skill: Unlatch, robot: Robot):
+    def __init__(self, skill: Unlatch, robot: Robot, settle: bool = False):
         self.skill, self.robot = skill, robot
+        self._settle0 = self.SETTLE_S if settle else 0.0  # s before the first tare (the set-point moved)
         self.theta, self.target_theta = 0.0, skill.angle
         self.give, self.give_measured, self.tests = 0.0, 0.0, 0
         self.phase, self._t_phase = "tare", robot.time
@@ -236,6 +245,9 @@ class _UnlatchLaw(ForceLaw):
             return self.T_goal, False
         if self.phase == "retare" and t - self._t_phase < self.SETTLE_S:
             self.force_test = WrenchConditioner(tare_samples=round(self.TARE_S * 100))
+            return self.T_goal, False
+        if self.phase == "tare" and t - self._t_phase < self._settle0:
+            self.force = WrenchConditioner(tare_samples=round(self.TARE_S * 100))
             return self.T_goal, False
         if self.phase in ("tare", "retare"):
             if not (sample.taring if self.phase == "tare" else test.taring):

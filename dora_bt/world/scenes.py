@@ -5,7 +5,9 @@
   look on the opposite wall (Fig. 26);
 * ``door-opening``: the thesis's box with a vertical lid on a table (Fig. 27), next to
   the workshop's door;
-* ``random``: a room with one door whose spec and look are drawn from a seed.
+* ``random``: a room with one door whose spec and look are drawn from a seed;
+* ``kitchen``: the workshop's room with a counter of drawers and cabinet doors against the
+  south wall (:mod:`dora_bt.world.kitchen`), drawn from a seed, one front the target.
 
 Every room has a corridor behind its door wall, so that push doors open into free space.
 """
@@ -35,9 +37,10 @@ from .door import (
     add_door_assembly,
 )
 from .injection import add_fault_bodies
+from .kitchen import COUNTER_DEPTH, KitchenNames, add_kitchen_counter, random_kitchen
 from .robot import add_robot
 
-SCENES = ("workshop", "door-detect", "door-opening", "random")
+SCENES = ("workshop", "door-detect", "door-opening", "random", "kitchen")
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,7 @@ class Scene:
     doors: tuple[DoorNames, ...]
     start: tuple[float, float, float]
     seed: int | None = None
+    kitchen: KitchenNames | None = None  # the kitchen scene's counter (its target front is the mission's)
 
     @property
     def door(self) -> DoorNames:
@@ -60,23 +64,26 @@ _COMPILED: dict[tuple, Scene] = {}
 
 
 def cached_scene(name: str, door: DoorSpec | None = None, seed: int | None = None, look: DoorLook | None = None,
-                 faults: tuple = ()) -> Scene:
+                 faults: tuple = (), cabinet: tuple = ()) -> Scene:
     """:func:`build_scene`, compiled once per (scene, door, seed) in this process; each call
     returns the scene with a copy of the compiled model, since the robot writes some model
     fields (the gripper's force range), so that nothing is shared between two worlds."""
-    key = (name, door, seed, look, tuple(faults))
+    key = (name, door, seed, look, tuple(faults), tuple(cabinet))
     if key not in _COMPILED:
-        _COMPILED[key] = build_scene(name, door=door, seed=seed, look=look, faults=faults)
+        _COMPILED[key] = build_scene(name, door=door, seed=seed, look=look, faults=faults, cabinet=cabinet)
     scene = _COMPILED[key]
     return dataclasses.replace(scene, model=copy.deepcopy(scene.model))
 
 
 def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None, look: DoorLook | None = None,
-                faults: tuple = ()) -> Scene:
+                faults: tuple = (), cabinet: tuple = ()) -> Scene:
     """Build and compile scene ``name``; ``door`` overrides the scene's (first) door, ``look``
-    its colours; ``faults`` that need a body of their own (an obstacle) get it."""
+    its colours; ``faults`` that need a body of their own (an obstacle) get it; ``cabinet``
+    ((field, value) pairs, ``--cabinet``) sets fields of the kitchen's target front."""
     if name not in SCENES:
         raise UnknownName("scene", name, SCENES)
+    if cabinet and name != "kitchen":
+        raise UnknownName("scene with cabinets", name, ("kitchen",))
     rng = np.random.default_rng(seed)
     mj = mujoco.MjSpec()
     mj.compiler.degree = False
@@ -113,6 +120,12 @@ def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None
     _add_walls(mj, half, north_has_door=True, south_has_door=len(specs) > 1)
     if table:
         _add_table(mj, (-2.4, -1.2), size=(1.6, 0.8, 0.75))
+    counter = None
+    if name == "kitchen":
+        # The counter against the south wall, its fronts facing north (y_K = world +y).
+        spec = random_kitchen(np.random.default_rng([7, seed or 0]), overrides=dict(cabinet))
+        x0 = float(rng.uniform(-1.0, 1.0))
+        counter = add_kitchen_counter(mj, spec, (x0, -half + COUNTER_DEPTH, 0.0), yaw=0.0)
     if name == "door-opening":
         # The lid 5 cm behind the table's front edge (y = 2.25), opening towards -y.
         add_box_lid(mj, (1.6, 2.30, 0.75), yaw=np.pi)
@@ -124,7 +137,11 @@ def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None
     d0 = doors[0]
     x0 = model.body(d0.frame_body).pos
     start = (float(x0[0]), float(x0[1] - WALL_THICKNESS / 2 - 3.0), float(np.pi / 2))
-    return Scene(name=name, model=model, doors=tuple(doors), start=start, seed=seed)
+    if counter is not None:  # 2 m in front of the target front, facing it
+        p = model.site(counter.target.grasp_site).pos + model.body(counter.target.body).pos
+        xy = np.array(model.body(counter.frame_body).pos[:2]) + p[:2]
+        start = (float(xy[0]), float(xy[1] + 2.0), float(-np.pi / 2))
+    return Scene(name=name, model=model, doors=tuple(doors), start=start, seed=seed, kitchen=counter)
 
 
 def random_door_spec(rng: np.random.Generator) -> DoorSpec:

@@ -926,6 +926,16 @@ class GroundTruth:
             T_world_door=T_wd,
         )
 
+    def cabinet(self, index: int | None = None):
+        """The kitchen scene's front ``index`` (default the mission's target) as a
+        :class:`dora_bt.world.kitchen.CabinetTruth`."""
+        from .kitchen import cabinet_truth
+
+        w = self._w
+        if w.scene.kitchen is None:
+            raise DoraError(f"scene {w.scene.name!r} has no cabinets (the kitchen scene has)")
+        return cabinet_truth(w.model, w.data, w.scene.kitchen, index)
+
     def base_pose(self) -> tuple[float, float, float]:
         x, y, yaw = self._w.data.qpos[self._w._base_qpos]
         return float(x), float(y), float(yaw)

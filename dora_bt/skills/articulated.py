@@ -394,3 +394,20 @@ class OpenFront(LawSkill):
         if self._law is not None:
             self._law._stop(robot.hand_pose(), None, None)
         robot.stop()
+
+
+def look_pose(T_world_hand: np.ndarray, T_world_camera: np.ndarray, p_look_world: np.ndarray,
+              p_camera_world: np.ndarray) -> np.ndarray:
+    """The hand pose that puts the wrist camera at ``p_camera_world`` looking at
+    ``p_look_world``, its image upright (camera x horizontal); the camera's mount on the
+    hand from the current ``T_world_hand`` and ``T_world_camera`` (optical frame)."""
+    T_hand_camera = np.linalg.inv(T_world_hand) @ T_world_camera
+    z = np.asarray(p_look_world, dtype=float) - np.asarray(p_camera_world, dtype=float)
+    z /= np.linalg.norm(z)
+    x = np.cross(z, Z_WORLD)  # image right: horizontal, -(up x z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T_cam = np.eye(4)
+    T_cam[:3, :3] = np.column_stack([x, y, z])
+    T_cam[:3, 3] = p_camera_world
+    return T_cam @ np.linalg.inv(T_hand_camera)

@@ -67,7 +67,24 @@ def cmd_run(args) -> int:
     door = _door_spec(args)
     look, noise, faults = _world_options(args)
     nodes, _origins = _user_nodes(args)
+    cabinet = _cabinet_overrides(args)
+    if cabinet:
+        return run_cli(args, door=door, nodes=nodes, look=look, noise=noise, faults=faults, cabinet=cabinet)
     return run_cli(args, door=door, nodes=nodes, look=look, noise=noise, faults=faults)
+
+
+def _cabinet_overrides(args) -> tuple:
+    """``--cabinet key=value`` as (key, value) pairs, checked against CabinetSpec's fields and
+    the kitchen scene (the values are checked when the kitchen is built)."""
+    overrides = _key_values(getattr(args, "cabinet", None), "--cabinet")
+    if not overrides:
+        return ()
+    if args.scene != "kitchen":
+        raise DoraError(f"--cabinet sets the kitchen's target front: it needs --scene kitchen, not {args.scene!r}")
+    from .world.kitchen import CabinetSpec
+
+    CabinetSpec().with_overrides({k: v for k, v in overrides.items() if k != "kind"})  # names and types
+    return tuple(sorted(overrides.items()))
 
 
 def cmd_campaign(args) -> int:
@@ -137,7 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     def scene_args(sp, default="workshop"):
-        sp.add_argument("--scene", default=default, help="workshop | door-detect | door-opening | random")
+        sp.add_argument("--scene", default=default, help="workshop | door-detect | door-opening | random | kitchen")
         sp.add_argument("--door", action="append", metavar="KEY=VALUE", help="override a DoorSpec field (repeatable)")
         sp.add_argument("--seed", type=seed, default=None, help="seed (an integer >= 0) for the random scene and sensor noise")
 
@@ -149,6 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("tree", nargs="?", default=None, help="BehaviorTree.CPP v4 XML (default trees/open_door.xml)")
     scene_args(run)
     run.add_argument("--start", default=None, metavar="D,LATERAL,HEADING", help="start: m from the door plane, m along the wall, rad")
+    run.add_argument("--cabinet", action="append", metavar="KEY=VALUE",
+                     help="kitchen scene: set a field of the target front's CabinetSpec, e.g. kind=drawer (repeatable)")
     run.add_argument("--look", action="append", metavar="PART=R,G,B", help="the door's colours: wall, casing, leaf, handle (repeatable)")
     run.add_argument("--noise", action="append", metavar="FIELD=VALUE", help="a SensorNoise field, e.g. depth_k=0.02, ft=false (repeatable)")
     run.add_argument("--fault", action="append", metavar="NAME[:KEY=VALUE,...]",

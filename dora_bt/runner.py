@@ -21,11 +21,13 @@ import py_trees
 from .bt import SKIPPED
 from .errors import DoraError, InvalidSpec
 from .navigation import clearance_map
-from .tree import DEFAULT_TREE, TICK_DT, TREES_DIR, blackboard_value, load_tree, tick_until_done
+from .tree import DEFAULT_TREE, KITCHEN_TREE, TICK_DT, TREES_DIR, blackboard_value, load_tree, tick_until_done
 
 RECORDINGS_DIR = TREES_DIR.parent / "recordings"
 DEFAULT_TIME_LIMIT = 240.0  # s of simulated time (--time-limit); the tree's own Timeout may end it sooner
 OPENED_DEG = 90.0  # a door counts as opened once its true angle reached this
+KITCHEN_START_M = 2.0  # m: the kitchen's default start, from the target front's face
+HINT_SIGMA_M = 0.03  # m per axis: how roughly the kitchen mission points at its target front
 FALLBACKS = ("Fallback", "ReactiveFallback", "AsyncFallback")
 
 
@@ -62,7 +64,16 @@ class Start:
 
 
 def start_pose(world, start: Start) -> tuple[float, float, float]:
-    """World base pose for ``start`` (scenario set-up: the door's true pose places the robot)."""
+    """World base pose for ``start`` (scenario set-up: the door's true pose places the robot;
+    in the kitchen, the target front's: ``distance`` from its face, 2 m by default)."""
+    if world.scene.kitchen is not None:
+        front = world.truth.cabinet()
+        n = front.normal[:2] / np.linalg.norm(front.normal[:2])
+        left = np.array([n[1], -n[0]])
+        d = KITCHEN_START_M if start == Start() else start.distance
+        xy = front.handle_point_closed[:2] + d * n + start.lateral * left
+        yaw = math.atan2(-n[1], -n[0]) + start.heading
+        return float(xy[0]), float(xy[1]), float(yaw)
     truth = world.truth.door()
     n = truth.normal[:2] / np.linalg.norm(truth.normal[:2])
     if truth.opens == "push":
@@ -91,6 +102,7 @@ def run_mission(
     look=None,
     noise=None,
     faults=(),
+    cabinet=(),
 ) -> dict:
     """Run a tree to SUCCESS, FAILURE or its time limit; return the outcome as a dict.
 
@@ -100,11 +112,14 @@ def run_mission(
     ``live``: a :class:`dora_bt.recording.Sinks` to stream to as well; ``pace``: run at that many
     times real time (1: real time; None: as fast as possible); ``groot``: serve the Groot2
     monitor protocol on that port (:mod:`dora_bt.groot`). ``look`` (a DoorLook), ``noise`` (a
-    SensorNoise) and ``faults`` (:mod:`dora_bt.world.faults`) shape the world."""
-    tree_path = Path(tree_path) if tree_path is not None else DEFAULT_TREE
+    SensorNoise) and ``faults`` (:mod:`dora_bt.world.faults`) shape the world; ``cabinet`` ((field,
+    value) pairs) the kitchen's target front."""
+    tree_path = Path(tree_path) if tree_path is not None else (KITCHEN_TREE if scene == "kitchen" else DEFAULT_TREE)
     py_trees.blackboard.Blackboard.storage.clear()
     root = load_tree(tree_path, nodes=nodes)
     for problem in root.warnings if warn is not None else ():
+        if scene == "kitchen" and "{target_hint} is read here but no node writes it" in str(problem):
+            continue  # the kitchen mission's instruction: execute() writes it
         warn(str(problem))
     publisher = None
     if groot is not None:
@@ -112,7 +127,8 @@ def run_mission(
 
         publisher = Groot2Publisher(root, port=groot)
     try:
-        world = make_world(scene, door=door, start=start, seed=seed, look=look, noise=noise, faults=faults)
+        world = make_world(scene, door=door, start=start, seed=seed, look=look, noise=noise, faults=faults,
+                           cabinet=cabinet)
         try:
             return execute(root, world, time_limit=time_limit, record=record, progress=progress, snapshot=snapshot,
                            live=live, pace=pace, handlers=[publisher] if publisher is not None else None)
@@ -125,14 +141,14 @@ def run_mission(
 
 
 def make_world(scene: str = "workshop", door=None, start: Start = Start(), seed: int | None = None, scene_obj=None,
-               noise=None, look=None, faults=()):
+               noise=None, look=None, faults=(), cabinet=()):
     """A world of ``scene`` (or of the already built ``scene_obj``) with the robot at ``start``
     (``noise``: the sensors' :class:`~dora_bt.world.SensorNoise`, default on; ``look``: the
     door's colours; ``faults``: what goes wrong)."""
     from .world import SensorNoise, World, build_scene
 
     if scene_obj is None:
-        scene_obj = build_scene(scene, door=door, seed=seed, look=look, faults=faults)
+        scene_obj = build_scene(scene, door=door, seed=seed, look=look, faults=faults, cabinet=cabinet)
     world = World(scene_obj, seed=seed or 0, noise=noise if noise is not None else SensorNoise(), faults=faults)
     pose = start_pose(world, start)
     grid = world.robot.static_map()
@@ -160,12 +176,20 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
 
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup(robot=world.robot)
+    front = None
+    if world.scene.kitchen is not None:
+        # The mission's instruction: which front to open, pointed at roughly (the scenario's
+        # set-up, from the truth, as the start is); the robot measures the rest.
+        hint_rng = np.random.default_rng([11, world.scene.seed or 0])
+        hint = world.truth.cabinet().handle_point_closed + hint_rng.normal(0.0, HINT_SIGMA_M, 3)
+        py_trees.blackboard.Blackboard.storage["/target_hint"] = hint
+        front = PeakFront(world)
     if pre_tick is not None:
         tree.add_pre_tick_handler(pre_tick)
     limit = time_limit or DEFAULT_TIME_LIMIT
     events = events if events is not None else TickEvents()
     peak_angle = PeakDoorAngle(world)
-    post_tick = [events, peak_angle]
+    post_tick = [events, peak_angle] + ([front] if front is not None else [])
     passage = Passage(world) if any(getattr(n, "bt_id", type(n).__name__) == "PassThrough"
                                     for n in root.iterate()) else None
     if passage is not None:
@@ -207,6 +231,8 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
         outcome = _outcome(tree, world, status, wall, record, limit, float(np.rad2deg(peak_angle.value)))
         if passage is not None:
             outcome.update(passage.figures())
+        if front is not None:
+            outcome.update(front.figures(tree, outcome))
         if snapshots is not None:
             snapshots.write(snapshot, outcome)
         if recorder is not None:
@@ -356,6 +382,46 @@ class PeakDoorAngle:
         self.value = max(self.value, self.world.truth.door().angle)
 
 
+class PeakFront:
+    """Scoring the kitchen's target front from the simulator's truth after every tick: how far
+    it came open at most (a fraction of a drawer's travel or of 90 deg), and at the end the
+    outcome's ``target_kind``, ``opened`` and the figures beside them."""
+
+    def __init__(self, world):
+        self.world = world
+        self.fraction = 0.0
+
+    def __call__(self, tree) -> None:
+        self.fraction = max(self.fraction, self.world.truth.cabinet().fraction)
+
+    def figures(self, tree, outcome: dict) -> dict:
+        from .world.kitchen import OPENED_DRAWER_FRACTION
+
+        truth = self.world.truth.cabinet()
+        kind = truth.kind
+        opened = self.fraction >= (OPENED_DRAWER_FRACTION if kind == "drawer" else 1.0) - 1e-9
+        joint = next((n.joint_kind for n in tree.root.iterate() if getattr(n, "bt_id", "") == "OpenFront"), None)
+        front = blackboard_value("front_measured")
+        if outcome["status"] == "SUCCESS":
+            what = (f"the drawer came out {self.fraction * truth.spec.travel:.2f} m of its {truth.spec.travel:.2f} m"
+                    if kind == "drawer" else f"the cabinet door opened to {self.fraction * 90:.0f} deg")
+            outcome["reason"] = f"tree succeeded; {what}" + ("" if opened else " (not counted as opened)")
+        figures = {
+            "target_kind": kind,
+            "opened": bool(opened),
+            "target_open_fraction": round(self.fraction, 4),
+            "target_position": round(truth.position, 4),  # m for a drawer, rad for a door, now
+            "target_hinge": truth.spec.hinge if kind == "cabinet_door" else None,
+            "kind_measured": getattr(front, "kind", None),
+            "joint_estimated": joint,
+        }
+        if front is not None:
+            figures["handle_error_m"] = float(np.linalg.norm(front.p_handle - truth.handle_point_closed))
+            figures["hinge_error_m"] = (float(np.linalg.norm((front.p_hinge - truth.hinge_point)[:2]))
+                                        if front.p_hinge is not None and truth.hinge_point is not None else None)
+        return figures
+
+
 class Passage:
     """Scoring a pass through the doorway (a tree with a ``PassThrough`` node), from the
     simulator's truth after every tick: the smallest distance between the base's hull and
@@ -433,7 +499,7 @@ class Progress:
         self.stream.flush()
 
 
-def run_cli(args, door, nodes=None, look=None, noise=None, faults=()) -> int:
+def run_cli(args, door, nodes=None, look=None, noise=None, faults=(), cabinet=()) -> int:
     from .recording import Sinks
 
     start = Start.parse(args.start)
@@ -459,7 +525,7 @@ def run_cli(args, door, nodes=None, look=None, noise=None, faults=()) -> int:
     if args.record:
         record = Path(args.record)
     elif not args.no_record and not live.live:  # watching live records to a file only with --record
-        stem = Path(args.tree).stem if args.tree else DEFAULT_TREE.stem
+        stem = Path(args.tree).stem if args.tree else (KITCHEN_TREE if args.scene == "kitchen" else DEFAULT_TREE).stem
         RECORDINGS_DIR.mkdir(exist_ok=True)
         record = RECORDINGS_DIR / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}.rrd"
     outcome = run_mission(
@@ -480,6 +546,7 @@ def run_cli(args, door, nodes=None, look=None, noise=None, faults=()) -> int:
         look=look,
         noise=noise,
         faults=faults,
+        **({"cabinet": cabinet} if cabinet else {}),
     )
     if sys.stderr.isatty() and not args.json:
         sys.stderr.write("\n")

@@ -24,6 +24,7 @@ from .interface import Robot
 
 TREES_DIR = Path(__file__).resolve().parent.parent / "trees"
 DEFAULT_TREE = TREES_DIR / "open_door.xml"
+KITCHEN_TREE = TREES_DIR / "open_kitchen.xml"  # the kitchen scene's default: its target front, drawer or door
 TICK_DT = 0.05  # s of simulated time per tick
 
 __all__ = ["DEFAULT_TREE", "TICK_DT", "TREES_DIR", "TreeProblems", "blackboard_value", "check_tree",
@@ -49,6 +50,10 @@ DORA_NODES = (
     "Release",
     "FaultIs",
     "PassThrough",
+    "NavigateToFront",
+    "DetectFront",
+    "GraspFront",
+    "OpenFront",
 )
 
 

@@ -3,6 +3,10 @@
 from .base import RobotBehaviour as RobotBehaviour
 from .base import parameter as parameter
 from .doorway import PassThrough as PassThrough
+from .kitchen import DetectFront as DetectFront
+from .kitchen import GraspFront as GraspFront
+from .kitchen import NavigateToFront as NavigateToFront
+from .kitchen import OpenFront as OpenFront
 from .manipulation import AdaptiveOpen as AdaptiveOpen
 from .manipulation import FaultIs as FaultIs
 from .manipulation import Grasp as Grasp

@@ -9,6 +9,8 @@ Every file is written under a temporary name and renamed, so a report is whole o
 
 from __future__ import annotations
 
+import json
+
 import html
 import math
 import os
@@ -72,6 +74,20 @@ def door_kind(row: dict) -> str:
     return "from the scene"
 
 
+def opened(row: dict) -> bool | None:
+    """Whether the episode's target opened by the simulator's truth: the outcome's ``opened``
+    (the kitchen's fronts) where it has one, else ``door_opened``."""
+    outcome = row.get("outcome")
+    if isinstance(outcome, str) and '"opened"' in outcome:
+        try:
+            value = json.loads(outcome).get("opened")
+        except ValueError:
+            value = None
+        if value is not None:
+            return bool(value)
+    return None if row["door_opened"] is None else bool(row["door_opened"])
+
+
 def summarize(rows: list[dict], spec, sessions: list[dict], backend: str, workers: int, results: Path,
               report: Path) -> dict:
     """``dora-bt campaign --json``'s object."""
@@ -114,8 +130,8 @@ def summarize(rows: list[dict], spec, sessions: list[dict], backend: str, worker
         "force_excesses": len(excess),  # episodes whose peak force passed 1.1 x force_limit
         # SUCCESS episodes whose door did not open to 90 deg by the simulator's truth (the tree
         # believed it open): for a door-opening tree, failures its status does not show.
-        "succeeded_not_opened": sum(r["status"] == SUCCESS and r["door_opened"] is not None and not r["door_opened"]
-                                    for r in rows),
+        "succeeded_not_opened": sum(r["status"] == SUCCESS and opened(r) is False for r in rows),
+        "succeeded_and_opened": sum(r["status"] == SUCCESS and opened(r) is True for r in rows),
         "start_redraws": sum(r["start_redraws"] or 0 for r in rows),
     }
 

@@ -1,0 +1,218 @@
+"""Kitchen behaviours: look at a cabinet front, drive to it, grasp its handle and open it
+(a drawer or a cabinet door, :class:`dora_bt.skills.articulated.OpenFront`).
+
+The mission names its target with ``hint``: a rough point (a few cm) on the target
+front's handle, as a person pointing at it or a semantic map would give it; everything
+the motion uses (the face, the handle, the kind of front, the hinge) the robot measures
+itself (:mod:`dora_bt.perception.fronts`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from py_trees.ports import PortInformation
+
+from .. import skills
+from ..perception.fronts import FrontEstimate, estimate_front, fuse_fronts
+from ..perception.holes import fill_speckle_holes
+from ..skills.articulated import FrontTarget, OpenFront as OpenFrontSkill, front_standoff_base_pose, look_pose
+from .base import RobotBehaviour, Status, parameter
+from .manipulation import ForceSkillChain, SkillChain
+from .navigation import Navigate
+
+_HINT = PortInformation(data_type=np.ndarray, required=False,
+                        description="a rough point (world, m) on the target front's handle: the mission's pointer")
+_FRONT = {"target": PortInformation(data_type=FrontTarget, description="the front as measured (FrontTarget)")}
+
+LOOK_BASE_M = 1.25  # m: the base's centre from the hint when looking at it
+LOOK_CAMERA_OUT, LOOK_CAMERA_UP = 0.8, 0.35  # m: the camera's place, out from the hint and above it
+
+
+def _towards_robot(robot, p_world) -> np.ndarray:
+    d = np.array([*(robot.odometry().xy - np.asarray(p_world, dtype=float)[:2]), 0.0])
+    return d / max(np.linalg.norm(d), 1e-9)
+
+
+def front_target(est: FrontEstimate) -> FrontTarget:
+    """The FrontTarget of a measured front (a front of unknown kind is taken for a drawer:
+    the law finds the joint from the motion either way)."""
+    kind = est.kind or "drawer"
+    return FrontTarget(p_handle_world=est.p_handle, bar_dir_world=est.bar_dir, n_out_world=est.normal, kind=kind,
+                       p_hinge_world=est.p_hinge if kind == "cabinet_door" else None,
+                       handle_length=float(np.clip(est.length, 0.03, 0.5)),
+                       front_size=(est.width or 0.0, 0.0))
+
+
+class NavigateToFront(Navigate):
+    """Drive to look at the front ``hint`` points at (``mode="look"``: the base
+    ``LOOK_BASE_M`` m from it, facing it), or to the stand-off for opening ``target``
+    (``mode="standoff"``, :func:`dora_bt.skills.articulated.front_standoff_base_pose`)."""
+
+    INPUT_PORTS = {
+        "hint": _HINT,
+        "target": PortInformation(data_type=FrontTarget, required=False, description="the front as measured"),
+        "mode": parameter(str, "standoff", "'look' (at the hint) or 'standoff' (to open target)"),
+        "timeout": parameter(float, 60.0, "give up after this long (s of robot time)"),
+    }
+    OUTPUT_PORTS = {"goal": PortInformation(data_type=tuple, required=False, description="(x, y, yaw) base goal")}
+
+    def read_settings(self) -> None:
+        self.timeout = float(self.get_input("timeout"))
+        self.mode = str(self.get_input("mode"))
+
+    def initialise(self) -> None:
+        self.read_settings()
+        if self.mode == "look":
+            self._error = ""
+            hint = self.input_or_none("hint")
+            if hint is None:
+                self._follower, self._error = None, "no hint on the blackboard"
+                return
+        super().initialise()
+
+    def input_or_none(self, port: str):
+        if port == "target" and getattr(self, "mode", "standoff") == "look":
+            return super().input_or_none("hint")
+        return super().input_or_none(port)
+
+    def goal_for(self, target, robot_xy) -> tuple[float, float, float]:
+        if self.mode == "look":
+            p = np.asarray(target, dtype=float)
+            n = _towards_robot(self.robot, p)
+            xy = p[:2] + n[:2] * LOOK_BASE_M
+            return float(xy[0]), float(xy[1]), float(math.atan2(-n[1], -n[0]))
+        return front_standoff_base_pose(target)
+
+
+class DetectFront(RobotBehaviour):
+    """Look at the front ``hint`` points at (the arm turns the wrist camera onto it from
+    ``LOOK_CAMERA_OUT`` m out and ``LOOK_CAMERA_UP`` m above), average the depth of
+    ``frames`` frames (the robot still), and measure the front whose handle is nearest the
+    hint: SUCCESS with ``target`` (a FrontTarget) and ``front`` (the FrontEstimate), after
+    the arm has gone home; FAILURE when no handle is found near the hint."""
+
+    INPUT_PORTS = {"hint": _HINT, "frames": parameter(int, 3, "frames whose depth is averaged")}
+    OUTPUT_PORTS = {
+        "target": PortInformation(data_type=FrontTarget, required=False, description="the front (FrontTarget)"),
+        "front": PortInformation(data_type=FrontEstimate, required=False, description="the FrontEstimate"),
+    }
+
+    def initialise(self) -> None:
+        self._hint = self.input_or_none("hint")
+        self._frames_wanted = int(self.get_input("frames"))
+        self._frames: list = []
+        self._estimates: list = []
+        self._phase = "look"
+        self._move = None
+        self._result = None
+        if self._hint is None:
+            return
+        hint = np.asarray(self._hint, dtype=float)
+        n = _towards_robot(self.robot, hint)
+        frame = self.robot.rgbd()
+        T = look_pose(self.robot.hand_pose(), frame.T_world_camera, hint,
+                      hint + n * LOOK_CAMERA_OUT + np.array([0.0, 0.0, LOOK_CAMERA_UP]))
+        self._move = skills.MoveHand(T, tol_m=0.01, tol_rad=0.03, settle_s=0.2, timeout=6.0)
+        self._move.start(self.robot)
+
+    def update(self) -> Status:
+        if self._hint is None:
+            self.feedback_message = "no hint on the blackboard"
+            return Status.FAILURE
+        if self._phase == "look":
+            r = self._move.poll(self.robot)
+            if r.status == skills.RUNNING:
+                self.feedback_message = f"turning the camera to the front: {r.message}"
+                return Status.RUNNING
+            if r.status == skills.FAILURE:
+                self.event(f"camera not quite where asked ({r.message}): looking from there")
+            self._phase = "frames"
+        if self._phase == "frames":
+            self.robot.command_base(0.0, 0.0)
+            frame = self.robot.rgbd()
+            self._frames.append(dataclasses.replace(frame, depth=fill_speckle_holes(frame.depth)))
+            if len(self._frames) < self._frames_wanted:
+                self.feedback_message = f"frame {len(self._frames)}/{self._frames_wanted}"
+                return Status.RUNNING
+            depth = np.stack([f.depth for f in self._frames])
+            valid = (depth > 0).all(axis=0)
+            mean = np.where(valid, depth.mean(axis=0), 0.0).astype(np.float32)
+            est = estimate_front(dataclasses.replace(self._frames[-1], depth=mean), self._hint)
+            self._result = est
+            self.robot.command_arm_home()
+            self._phase = "home"
+            self._t_home = self.robot.time
+        if self._phase == "home":
+            moving = float(np.max(np.abs(self.robot.joint_state().velocity)))
+            if (self.robot.time - self._t_home < 0.5 or moving > 0.01) and self.robot.time - self._t_home < 8.0:
+                self.feedback_message = "arm going home"
+                return Status.RUNNING
+        est = self._result
+        if est is None:
+            self.feedback_message = "no handle found near the hint"
+            self.event(self.feedback_message)
+            return Status.FAILURE
+        target = front_target(est)
+        self._set_output("target", target)
+        self._set_output("front", est)
+        p = est.p_handle
+        kind = est.kind or "unknown (taken for a drawer)"
+        width = f"{est.width:.2f} m wide" if est.width else "width not measured"
+        self.event(f"front: {kind}, {width}, handle at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, {est.length * 100:.0f} cm"
+                   + (f", hinge {target.radius:.2f} m from it" if target.kind == "cabinet_door" else ""))
+        return Status.SUCCESS
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self._move is not None and self.robot is not None:
+            self._move.abort(self.robot)
+
+
+class GraspFront(SkillChain):
+    """Pre-grasp in front of the front's bar, move in, close; FAILURE on a miss, after
+    opening the gripper and backing off."""
+
+    INPUT_PORTS = {**_FRONT, "pregrasp_distance": parameter(float, 0.15, "pre-grasp stand-off in front of the bar (m)")}
+    OUTPUT_PORTS: dict = {}
+
+    def make_skills(self):
+        target = self.get_input("target")
+        return [skills.ApproachPreGrasp(target, distance=float(self.get_input("pregrasp_distance")), yaw=0.0),
+                skills.MoveIn(target, yaw=0.0), skills.Grasp()]
+
+    def update(self) -> Status:
+        status = super().update()
+        if status == Status.FAILURE and self._chain:
+            skills.Release().start(self.robot)
+        return status
+
+
+class OpenFront(ForceSkillChain):
+    """Open the grasped front: a drawer to its stop, a cabinet door to ``target_angle_deg``,
+    the joint estimated from the hand's path (:class:`dora_bt.skills.articulated.OpenFront`);
+    on the force limit or a lost grasp it lets go and fails. ``joint`` gets the law's
+    verdict (``"prismatic"`` or ``"revolute"``)."""
+
+    INPUT_PORTS = {
+        **_FRONT,
+        "force_limit": parameter(float, 80.0, "let go and fail above this hand force (N)"),
+        "target_angle_deg": parameter(float, 90.0, "open a door to this angle (deg)"),
+    }
+    OUTPUT_PORTS = {"joint": PortInformation(data_type=str, required=False, description="the joint the law found")}
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.joint_kind = None
+
+    def make_skills(self):
+        self.joint_kind = None
+        return [OpenFrontSkill(self.get_input("target"), force_limit=float(self.get_input("force_limit")),
+                               target_angle=math.radians(float(self.get_input("target_angle_deg"))))]
+
+    def on_poll(self, skill, result) -> None:
+        super().on_poll(skill, result)
+        if result.done:
+            self.joint_kind = skill.joint_kind
+            self._set_output("joint", skill.joint_kind or "")

@@ -17,7 +17,7 @@
           <GraspFront name="Grasp" target="{front}"/>
         </RetryUntilSuccessful>
         <OpenFront name="OpenFront" target="{front}" force_limit="80" joint="{joint}"/>
-        <Release name="ReleaseHandle" backoff="0.15"/>
+        <Release name="ReleaseHandle" backoff="0.06"/>
       </Sequence>
     </Timeout>
   </BehaviorTree>

@@ -16,7 +16,7 @@ import numpy as np
 from py_trees.ports import PortInformation
 
 from .. import skills
-from ..perception.fronts import FrontEstimate, estimate_front, fuse_fronts
+from ..perception.fronts import FrontEstimate, classify_front, estimate_front
 from ..perception.holes import fill_speckle_holes
 from ..skills.articulated import FrontTarget, OpenFront as OpenFrontSkill, front_standoff_base_pose, look_pose
 from .base import RobotBehaviour, Status, parameter
@@ -27,8 +27,12 @@ _HINT = PortInformation(data_type=np.ndarray, required=False,
                         description="a rough point (world, m) on the target front's handle: the mission's pointer")
 _FRONT = {"target": PortInformation(data_type=FrontTarget, description="the front as measured (FrontTarget)")}
 
-LOOK_BASE_M = 1.25  # m: the base's centre from the hint when looking at it
+LOOK_BASE_M = 1.4  # m: the base's centre from the hint when looking at it (the camera 0.6 m ahead of it)
 LOOK_CAMERA_OUT, LOOK_CAMERA_UP = 0.8, 0.35  # m: the camera's place, out from the hint and above it
+# A second look, from farther out, when the first did not show both of the front's vertical
+# seams: a 0.6 m door's hinge edge stands 0.5 m from its handle, beyond the first view's
+# half width (0.42 m at 0.8 m).
+LOOK_AGAIN_OUT, LOOK_AGAIN_UP = 1.15, 0.45
 
 
 def _towards_robot(robot, p_world) -> np.ndarray:
@@ -110,13 +114,17 @@ class DetectFront(RobotBehaviour):
         self._result = None
         if self._hint is None:
             return
+        self._first = None
+        self._look(LOOK_CAMERA_OUT, LOOK_CAMERA_UP)
+
+    def _look(self, out: float, up: float) -> None:
         hint = np.asarray(self._hint, dtype=float)
         n = _towards_robot(self.robot, hint)
         frame = self.robot.rgbd()
-        T = look_pose(self.robot.hand_pose(), frame.T_world_camera, hint,
-                      hint + n * LOOK_CAMERA_OUT + np.array([0.0, 0.0, LOOK_CAMERA_UP]))
+        T = look_pose(self.robot.hand_pose(), frame.T_world_camera, hint, hint + n * out + np.array([0.0, 0.0, up]))
         self._move = skills.MoveHand(T, tol_m=0.01, tol_rad=0.03, settle_s=0.2, timeout=6.0)
         self._move.start(self.robot)
+        self._phase, self._frames = "look", []
 
     def update(self) -> Status:
         if self._hint is None:
@@ -140,7 +148,21 @@ class DetectFront(RobotBehaviour):
             depth = np.stack([f.depth for f in self._frames])
             valid = (depth > 0).all(axis=0)
             mean = np.where(valid, depth.mean(axis=0), 0.0).astype(np.float32)
-            est = estimate_front(dataclasses.replace(self._frames[-1], depth=mean), self._hint)
+            frame = dataclasses.replace(self._frames[-1], depth=mean)
+            if self._first is not None:
+                # The handle as measured close up; the kind, the hinge and the edges from afar.
+                kind, hinge, edges = classify_front(frame, None, self._first.p_handle)
+                est = dataclasses.replace(self._first, kind=kind, p_hinge=hinge, front_s=edges)
+                if kind is None:
+                    self.event(f"front's edges still not both in view (seams at {edges}): taken for a drawer")
+            else:
+                est = estimate_front(frame, self._hint)
+            if self._first is None and est is not None and est.kind is None:
+                # A seam out of view: look again from farther out, for the front's edges only.
+                self._first = est
+                self.event(f"front's edges not both in view (seams at {est.front_s}): looking again from farther out")
+                self._look(LOOK_AGAIN_OUT, LOOK_AGAIN_UP)
+                return Status.RUNNING
             self._result = est
             self.robot.command_arm_home()
             self._phase = "home"

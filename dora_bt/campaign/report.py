@@ -78,13 +78,13 @@ def opened(row: dict) -> bool | None:
     """Whether the episode's target opened by the simulator's truth: the outcome's ``opened``
     (the kitchen's fronts) where it has one, else ``door_opened``."""
     outcome = row.get("outcome")
-    if isinstance(outcome, str) and '"opened"' in outcome:
+    if isinstance(outcome, str):
         try:
-            value = json.loads(outcome).get("opened")
+            outcome = json.loads(outcome)
         except ValueError:
-            value = None
-        if value is not None:
-            return bool(value)
+            outcome = None
+    if isinstance(outcome, dict) and outcome.get("opened") is not None:
+        return bool(outcome["opened"])
     return None if row["door_opened"] is None else bool(row["door_opened"])
 
 

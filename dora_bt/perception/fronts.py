@@ -167,7 +167,21 @@ def estimate_front(frame: RGBDFrame, hint_world: np.ndarray | None = None, max_h
         ahead = [float(np.linalg.norm(np.cross(h[0] - T[:3, 3], T[:3, 2]))) for h in handles]
         k = int(np.argmin(ahead))
     p, length, _ = handles[k]
-    s_mid, z_mid, _ = face.to_plane(p)
+    kind, hinge, rel = classify_front(frame, face, p)
+    return FrontEstimate(p_handle=p, bar_dir=face.right.copy(), length=length, normal=face.normal.copy(), kind=kind,
+                         p_hinge=hinge, front_s=rel, face_inliers=support)
+
+
+def classify_front(frame: RGBDFrame, face: PlaneFrame | None, p_handle: np.ndarray) -> tuple:
+    """``(kind, p_hinge, front_s)`` of the front whose handle's middle is ``p_handle`` (world),
+    from its vertical seams in ``frame`` (``face``: the counter's face, found in ``frame``
+    when None); kind None when a seam is not in view."""
+    if face is None:
+        found = find_face(frame)
+        if found is None:
+            return None, None, (None, None)
+        face = found[0]
+    s_mid, z_mid, _ = face.to_plane(np.asarray(p_handle, dtype=float))
     left, right = _seams(frame, face, float(s_mid), float(z_mid) - 0.03)
     rel = (None if left is None else left - s_mid, None if right is None else right - s_mid)
     kind, hinge = None, None
@@ -180,8 +194,7 @@ def estimate_front(frame: RGBDFrame, hint_world: np.ndarray | None = None, max_h
             kind = "cabinet_door"
             s_hinge = left if off > 0 else right  # the edge far from the handle
             hinge = np.asarray(face.to_world(s_hinge, z_mid, 0.0), dtype=float)
-    return FrontEstimate(p_handle=p, bar_dir=face.right.copy(), length=length, normal=face.normal.copy(), kind=kind,
-                         p_hinge=hinge, front_s=rel, face_inliers=support)
+    return kind, hinge, rel
 
 
 def fuse_fronts(estimates: list[FrontEstimate]) -> FrontEstimate | None:

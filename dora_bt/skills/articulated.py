@@ -105,26 +105,34 @@ class FrontTarget:
         return T
 
 
+DOOR_SPEED = 0.035  # m/s, the hand along a cabinet door's path (a drawer's: JointConfig's 0.06)
+
 # The MiR200's half length (m): the skills know the robot through its interface only.
 BASE_HALF_LENGTH = 0.445
 
 
-def front_standoff_base_pose(target: FrontTarget, travel: float = 0.45) -> tuple[float, float, float]:
+def front_standoff_base_pose(target: FrontTarget) -> tuple[float, float, float]:
     """Where to park the base (x, y, yaw) before opening ``target``: facing the front,
-    square on, centred on the handle.
+    square on.
 
-    * drawer: the base's centre 0.95 m off the handle (the UR10 with its gripper cannot
-      fold nearer than about 0.65 m ahead of the base's centre); the drawer comes out
-      and the base backs away as it comes (:class:`OpenFront`);
-    * cabinet door: the base's front ``radius + 0.12`` m (at least 0.45 m) off the front,
-      so that the leaf's quarter circle misses it; the arm reaches the handle at 90 deg
-      beside the base, over the hinge."""
+    * drawer: centred on the handle, the base's centre 0.95 m off it (the UR10 with its
+      gripper cannot fold nearer than about 0.65 m ahead of the base's centre); the drawer
+      comes out and the base backs away as it comes (:class:`OpenFront`);
+    * cabinet door: the base's centre ``max(radius + 0.12, 0.45) + 0.345`` m off the front
+      and 0.3 m from the handle away from the hinge, so that the leaf's quarter circle
+      misses its front corner (by about 0.4 radius). The 90 deg turn takes the UR10's wrist
+      through its singularity (wrist 2 at pi) near 55 deg; centred on the handle and 0.1 m
+      farther out, holding the hand there read 61-76 N on four doors, from here 48-52 N on
+      three of them."""
     n = target.n_out_world
     if target.kind == "drawer":
-        d = 0.95
+        p = target.p_handle_world + n * 0.95
     else:
-        d = BASE_HALF_LENGTH + max(target.radius + 0.12, 0.45)
-    p = target.p_handle_world + n * d
+        away = target.p_handle_world - target.p_hinge_world
+        away = away - (away @ n) * n
+        away[2] = 0.0
+        away /= max(np.linalg.norm(away), 1e-9)
+        p = target.p_handle_world + n * (BASE_HALF_LENGTH - 0.1 + max(target.radius + 0.12, 0.45)) + away * 0.3
     return float(p[0]), float(p[1]), float(math.atan2(-n[1], -n[0]))
 
 
@@ -274,6 +282,11 @@ class _FrontLaw(ForceLaw):
                     self._stop(T_world_hand, "stuck", f"the front does not give: {-out.f_along:.0f} N after "
                                                       f"{out.travel * 100:.1f} cm")
                     return self.T_hold, False
+                if revolute and abs(out.angle) < sk.target_angle - math.radians(3.0):
+                    self._stop(T_world_hand, "held_back", f"the door held the hand back at "
+                               f"{math.degrees(abs(out.angle)):.0f} deg (estimated, radius {out.radius_est:.2f} m): "
+                               f"{-out.f_along:.0f} N against the motion")
+                    return self.T_hold, False
                 self.done = (f"drawer at its stop after {out.travel:.2f} m (path radius {out.radius_est:.1f} m: "
                              f"prismatic)" if not revolute else
                              f"door at its stop after {math.degrees(abs(out.angle)):.0f} deg (estimated, radius "
@@ -311,7 +324,7 @@ class OpenFront(LawSkill):
 
     name = "open_front"
 
-    def __init__(self, target: FrontTarget, *, config: JointConfig = JointConfig(), force_limit: float = 80.0,
+    def __init__(self, target: FrontTarget, *, config: JointConfig | None = None, force_limit: float = 80.0,
                  target_angle: float = math.pi / 2, angle_margin: float = math.radians(5.0),
                  grasp_width: float | None = None, T_start: np.ndarray | None = None, backoff: float = 0.12,
                  timeout: float = 40.0, base: str | None = None, reach: tuple[float, float] = (0.7, 1.1),
@@ -325,6 +338,9 @@ class OpenFront(LawSkill):
         base = base or ("whole_body" if target.kind == "drawer" else "fixed")
         if base not in ("whole_body", "follow", "fixed"):
             raise InvalidSpec("OpenFront", "base", base, "'whole_body', 'follow' or 'fixed'")
+        if config is None:
+            # A door's hand path passes the wrist's singularity: slower there, lower the force.
+            config = JointConfig(v_desired=0.06 if target.kind == "drawer" else DOOR_SPEED)
         self.target, self.config, self.force_limit = target, config, float(force_limit)
         self.target_angle, self.angle_margin = float(target_angle), float(angle_margin)
         self.grasp_width, self.T_start, self.backoff, self.timeout = grasp_width, T_start, backoff, timeout

@@ -54,6 +54,7 @@ DORA_NODES = (
     "DetectFront",
     "GraspFront",
     "OpenFront",
+    "ReleaseFront",
 )
 
 

@@ -139,3 +139,13 @@ def test_btcpp_verifies_instantiates_and_ticks_open_and_pass(model):
     xml, dora_elements = stripped_tree(model, path)
     assert ("PassThrough", "PassThrough") in dora_elements
     assert tick_once_in_btcpp(model, xml)[-2:] == ["AdaptiveOpen", "PassThrough"]
+
+
+def test_btcpp_verifies_instantiates_and_ticks_open_kitchen(model):
+    path = TREES_DIR / "open_kitchen.xml"
+    factory = factory_with(model)
+    factory.register_behavior_tree_from_text(path.read_text())
+    assert set(factory.registered_behavior_trees()) == {"OpenKitchenFront"}
+    xml, _ = stripped_tree(model, path)
+    assert tick_once_in_btcpp(model, xml) == ["NavigateToLook", "DetectFront", "ApproachFront", "Grasp", "OpenFront",
+                                              "ReleaseHandle"]

@@ -17,7 +17,7 @@
           <GraspFront name="Grasp" target="{front}"/>
         </RetryUntilSuccessful>
         <OpenFront name="OpenFront" target="{front}" force_limit="80" joint="{joint}"/>
-        <Release name="ReleaseHandle" backoff="0.06"/>
+        <ReleaseFront name="ReleaseHandle" backoff="0.1"/>
       </Sequence>
     </Timeout>
   </BehaviorTree>

@@ -7,6 +7,7 @@ from .kitchen import DetectFront as DetectFront
 from .kitchen import GraspFront as GraspFront
 from .kitchen import NavigateToFront as NavigateToFront
 from .kitchen import OpenFront as OpenFront
+from .kitchen import ReleaseFront as ReleaseFront
 from .manipulation import AdaptiveOpen as AdaptiveOpen
 from .manipulation import FaultIs as FaultIs
 from .manipulation import Grasp as Grasp

@@ -18,7 +18,8 @@ from py_trees.ports import PortInformation
 from .. import skills
 from ..perception.fronts import FrontEstimate, classify_front, estimate_front
 from ..perception.holes import fill_speckle_holes
-from ..skills.articulated import FrontTarget, OpenFront as OpenFrontSkill, front_standoff_base_pose, look_pose
+from ..skills.articulated import FrontTarget, OpenFront as OpenFrontSkill, ReleaseFront as ReleaseFrontSkill
+from ..skills.articulated import front_standoff_base_pose, look_pose
 from .base import RobotBehaviour, Status, parameter
 from .manipulation import ForceSkillChain, SkillChain
 from .navigation import Navigate
@@ -238,3 +239,14 @@ class OpenFront(ForceSkillChain):
         if result.done:
             self.joint_kind = skill.joint_kind
             self._set_output("joint", skill.joint_kind or "")
+
+
+class ReleaseFront(SkillChain):
+    """Open the fingers and back off along the approach axis, the whole body moving
+    (:class:`dora_bt.skills.articulated.ReleaseFront`)."""
+
+    INPUT_PORTS = {"backoff": parameter(float, 0.1, "back off along the approach axis (m)")}
+    OUTPUT_PORTS: dict = {}
+
+    def make_skills(self):
+        return [ReleaseFrontSkill(backoff=float(self.get_input("backoff")))]

@@ -119,7 +119,8 @@ def front_standoff_base_pose(target: FrontTarget) -> tuple[float, float, float]:
       gripper cannot fold nearer than about 0.65 m ahead of the base's centre); the drawer
       comes out and the base backs away as it comes (:class:`OpenFront`);
     * cabinet door: the base's centre ``max(radius + 0.12, 0.45) + 0.345`` m off the front
-      and 0.3 m from the handle away from the hinge, so that the leaf's quarter circle
+      and 0.3 m (less by as much as the radius exceeds 0.42 m) from the handle away from
+      the hinge, so that the leaf's quarter circle
       misses its front corner (by about 0.4 radius). The 90 deg turn takes the UR10's wrist
       through its singularity (wrist 2 at pi) near 55 deg; centred on the handle and 0.1 m
       farther out, holding the hand there read 61-76 N on four doors, from here 48-52 N on
@@ -132,7 +133,8 @@ def front_standoff_base_pose(target: FrontTarget) -> tuple[float, float, float]:
         away = away - (away @ n) * n
         away[2] = 0.0
         away /= max(np.linalg.norm(away), 1e-9)
-        p = target.p_handle_world + n * (BASE_HALF_LENGTH - 0.1 + max(target.radius + 0.12, 0.45)) + away * 0.3
+        lateral = 0.3 - max(0.0, target.radius - 0.42)  # a wide door's hand ends farther to the side
+        p = target.p_handle_world + n * (BASE_HALF_LENGTH - 0.1 + max(target.radius + 0.12, 0.45)) + away * lateral
     return float(p[0]), float(p[1]), float(math.atan2(-n[1], -n[0]))
 
 
@@ -188,6 +190,7 @@ class _FrontLaw(ForceLaw):
         self._stopped_since: float | None = None
         self._p_stop = T_start[:3, 3].copy()
         self._z_integral = 0.0
+        self._lagging_since: float | None = None
         self._impacts = 0
         self.yaw = 0.0  # rad, the hand's commanded turn about the vertical since the start
         self._travel_prev = 0.0
@@ -250,6 +253,15 @@ class _FrontLaw(ForceLaw):
         # posture changes would otherwise read as tens of N on a rigid hinge.
         self._z_integral = _clamp(self._z_integral + dt * float(sample.tared_world[2]), 20.0)
         v[2] = _clamp(sk.alpha_z * (float(sample.tared_world[2]) + sk.beta_z * self._z_integral), 0.02)
+        # The arm's reach: a set-point that runs ahead of a hand that no longer follows (a wide
+        # door near 90 deg, the arm stretched round it; the force stays low) is not advanced
+        # further along the path, and a hand stalled so for ``reach_s`` ends the opening.
+        lead = float((self.p_cmd - p) @ out.t_hat)
+        if lead > sk.max_lead:
+            v = v - max(0.0, float(v @ out.t_hat)) * out.t_hat
+            self._lagging_since = t if self._lagging_since is None else self._lagging_since
+        else:
+            self._lagging_since = None
         self.p_cmd = self.p_cmd + v * dt
         # The hand turns at the path's estimated curvature, drawn slowly towards the estimated
         # angle: commanding the angle itself jumped the hand's yaw by half a degree whenever a
@@ -273,6 +285,17 @@ class _FrontLaw(ForceLaw):
             self.done = f"turned {math.degrees(abs(out.angle)):.0f} deg about a hinge {out.radius_est:.2f} m away (estimated)"
             self._stop(T, None, None)
             self.t_done = t
+            return self.T_hold, False
+        if self._lagging_since is not None and t - self._lagging_since >= sk.reach_s and not out.taring:
+            self._lagging_since = None
+            if revolute and abs(out.angle) >= sk.target_angle - math.radians(3.0):
+                self.done = (f"turned {math.degrees(abs(out.angle)):.0f} deg about a hinge {out.radius_est:.2f} m away "
+                             f"(estimated), the arm at its reach")
+                self.t_done = t
+                self._stop(T_world_hand, None, None)
+                return self.T_hold, False
+            self._stop(T_world_hand, "reach", f"the hand no longer follows after {out.travel * 100:.0f} cm, turned "
+                                              f"{math.degrees(abs(out.angle)):.0f} deg (estimated): out of the arm's reach")
             return self.T_hold, False
         if self._stopped_since is not None and t - self._stopped_since >= sk.stop_s:
             moved = float((p - self._p_stop) @ out.t_hat)
@@ -331,7 +354,8 @@ class OpenFront(LawSkill):
                  bearing_max: float = math.radians(30.0), stop_force: float = 15.0, stop_s: float = 0.3,
                  min_travel: float = 0.05, lost_width: float = 0.006, use_prior: bool = True,
                  slow_after: float = 0.28, slow_speed: float = 0.02, yaw_gain: float = 0.5,
-                 stop_moved: float = 0.01, alpha_z: float = 3e-4, beta_z: float = 2.0):
+                 stop_moved: float = 0.01, alpha_z: float = 3e-4, beta_z: float = 2.0,
+                 max_lead: float = 0.03, reach_s: float = 1.0):
         super().__init__()
         if not force_limit > 0:
             raise InvalidSpec("OpenFront", "force_limit", force_limit, "> 0 N")
@@ -349,6 +373,7 @@ class OpenFront(LawSkill):
         self.lost_width, self.use_prior = lost_width, use_prior
         self.slow_after, self.slow_speed = float(slow_after), float(slow_speed)
         self.stop_moved, self.alpha_z, self.beta_z = float(stop_moved), float(alpha_z), float(beta_z)
+        self.max_lead, self.reach_s = float(max_lead), float(reach_s)
         self.yaw_gain = float(yaw_gain)  # 1/s: the hand's turn drawn towards the estimated angle
         self.trace = FrontTrace()
         self.fault_kind: str | None = None

@@ -353,7 +353,7 @@ class PeakDoorAngle:
         self.value = 0.0
 
     def __call__(self, tree) -> None:
-        self.value = max(self.value, self.world.truth.door().angle)
+        self.value = max(self.value, self.world.truth.door_angle())
 
 
 class Passage:

@@ -91,6 +91,7 @@ class ForceTare:
         self.n_samples = int(n_samples)
         self._sum: np.ndarray | None = None
         self._count = 0
+        self._mean: np.ndarray | None = None  # _sum / _count
 
     @property
     def done(self) -> bool:
@@ -107,7 +108,8 @@ class ForceTare:
         if not self.done:
             self._sum = force.copy() if self._sum is None else self._sum + force
             self._count += 1
-        return force - self._sum / self._count
+            self._mean = self._sum / self._count
+        return force - self._mean
 
 
 class GraspState(enum.Enum):
@@ -182,22 +184,24 @@ class GraspMonitor:
         if self._latched is not None:
             return self._latched
         force = float(np.linalg.norm(force_world))
-        conditions = {
-            GraspState.FORCE_LIMIT: (force > self.force_limit, f"|F|={force:.1f} N > limit {self.force_limit:.1f} N"),
-            GraspState.LOST_GRASP: (
-                gripper_width < self.grasp_width - self.width_drop
-                or gripper_width < self.min_width
-                or (hand_to_handle is not None and hand_to_handle > self.max_slip),
-                f"gripper width {gripper_width * 1e3:.1f} mm (grasped at {self.grasp_width * 1e3:.1f} mm)"
-                + ("" if hand_to_handle is None else f", hand-to-handle {hand_to_handle * 1e3:.1f} mm"),
-            ),
-        }
-        for state, (active, message) in conditions.items():
+        conditions = (
+            (GraspState.FORCE_LIMIT, force > self.force_limit),
+            (GraspState.LOST_GRASP, gripper_width < self.grasp_width - self.width_drop
+             or gripper_width < self.min_width
+             or (hand_to_handle is not None and hand_to_handle > self.max_slip)),
+        )
+        for state, active in conditions:
             if not active:
                 self._since.pop(state, None)
                 continue
             since = self._since.setdefault(state, stamp)
             if stamp - since >= self.persist_s - 1e-9:
+                # The message is built here only: at 100 Hz, formatting it on every sample cost more than the checks.
+                if state is GraspState.FORCE_LIMIT:
+                    message = f"|F|={force:.1f} N > limit {self.force_limit:.1f} N"
+                else:
+                    message = (f"gripper width {gripper_width * 1e3:.1f} mm (grasped at {self.grasp_width * 1e3:.1f} mm)"
+                               + ("" if hand_to_handle is None else f", hand-to-handle {hand_to_handle * 1e3:.1f} mm"))
                 self._latched = GraspStatus(state, stamp, message)
                 return self._latched
         return GraspStatus(GraspState.OK, stamp)
@@ -255,6 +259,7 @@ class WrenchConditioner:
         self.step_threshold, self.flat_tolerance = float(step_threshold), float(flat_tolerance)
         self._sum = np.zeros(3)
         self._count = 0
+        self._bias: np.ndarray | None = None  # _sum / _count, kept while neither changes
         self._history: list[np.ndarray] = []  # tared sensor-frame samples, newest last
         self._norms: list[float] = []  # their norms
         self._last_stamp: float | None = None
@@ -277,7 +282,10 @@ class WrenchConditioner:
         if self.taring:
             self._sum += f
             self._count += 1
-        bias = self._sum / self._count
+            self._bias = None
+        bias = self._bias
+        if bias is None:
+            bias = self._bias = self._sum / self._count
         tared = f - bias
         h = self._history
         if stale == 0.0:  # only new readings enter the history (and their norms)
@@ -294,7 +302,7 @@ class WrenchConditioner:
                 _norm(h[4] - h[3]) <= 2 * self.flat_tolerance
             if flat and _norm(jump) >= self.step_threshold:
                 self._sum += jump * self._count
-                bias = self._sum / self._count
+                bias = self._bias = self._sum / self._count
                 self._history = h = [x - jump for x in h[3:]]
                 self._norms = n = [_norm(x) for x in h]
                 self.steps_tared += 1

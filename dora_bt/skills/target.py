@@ -271,8 +271,20 @@ def leaf_push_base_pose(target: DoorTarget, clearance: float = 0.08, reach: floa
     return float(p[0]), float(p[1]), float(math.atan2(through[1], through[0]))
 
 
+_EYE3 = np.eye(3)
+_AXIS_K: dict[bytes, np.ndarray] = {}  # axis (its bytes) -> the cross-product matrix of it normalised
+
+
 def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     """Rodrigues: rotation by ``angle`` rad about unit ``axis``."""
-    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+    axis = np.asarray(axis, dtype=float)
+    key = axis.tobytes()
+    K = _AXIS_K.get(key)
+    if K is None:  # the skills turn about a few fixed axes (world z, a lever's spindle), at 100 Hz
+        a = axis / np.linalg.norm(axis)
+        K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        K.flags.writeable = False
+        if len(_AXIS_K) > 256:
+            _AXIS_K.clear()
+        _AXIS_K[key] = K
+    return _EYE3 + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K

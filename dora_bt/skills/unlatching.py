@@ -69,6 +69,7 @@ class Unlatch(LawSkill):
         self.press_force, self.give_force = float(press_force), float(give_force)
         self.give_travel, self.give_speed, self.backoff = float(give_travel), float(give_speed), backoff
         self.yaw = resolve_grasp_yaw(target, yaw)
+        self._spindle_axis: tuple | None = None  # (the bar's direction as bytes, spindle_axis)
         self.T_grasp: np.ndarray | None = None
         self.T_pressed: np.ndarray | None = None
         self.fault_kind: str | None = None
@@ -96,8 +97,15 @@ class Unlatch(LawSkill):
         direction), so that a positive angle takes the bar's free end down. (The door's
         normal instead, better measured than the bar, changed the hand's roll at the start
         of the opening enough to fail wide pull doors at 80 deg: 13 of 100 against 2.)"""
-        a = np.cross(Z_WORLD, self.target.lever_dir_world)
-        return a / np.linalg.norm(a)
+        bar = self.target.lever_dir_world
+        key = bar.tobytes()
+        cached = self._spindle_axis
+        if cached is None or cached[0] != key:  # asked four times per control tick
+            a = np.cross(Z_WORLD, bar)
+            a = a / np.linalg.norm(a)
+            a.flags.writeable = False
+            cached = self._spindle_axis = (key, a)
+        return cached[1]
 
     def _start(self, robot: Robot) -> None:
         # Start from the grasp pose as commanded, moved by the hand's deflection from its

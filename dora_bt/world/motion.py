@@ -163,6 +163,7 @@ class ArmIK:
         self._posture_home = None
         self._whole_body_since = None
         self._roll_free = np.array([BAR_ROLL_COST, ORIENTATION_COST, ORIENTATION_COST])
+        self._orientation_whole_body: bool | None = None  # the mode the hand task's orientation cost is set for
         # Passive joints can sit a hair outside their range; ConfigurationLimit would make
         # the QP infeasible, so clip them before each solve.
         scalar = np.isin(model.jnt_type, (mujoco.mjtJoint.mjJNT_HINGE.value, mujoco.mjtJoint.mjJNT_SLIDE.value))
@@ -304,7 +305,9 @@ class ArmIK:
         elif not whole_body and self._whole_body_since is not None and not self.keep_posture:
             self._whole_body_since = None
             self.posture_task.set_target(self._posture_home)
-        self.hand_task.set_orientation_cost(self._roll_free if whole_body else ORIENTATION_COST)
+        if bool(whole_body) is not self._orientation_whole_body:  # mink validates the cost on each call: set it on a change
+            self.hand_task.set_orientation_cost(self._roll_free if whole_body else ORIENTATION_COST)
+            self._orientation_whole_body = bool(whole_body)
 
     def _clip(self, q: np.ndarray) -> np.ndarray:
         q = q.copy()

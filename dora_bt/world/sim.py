@@ -182,6 +182,8 @@ class World:
         arm_geoms = [i for i in range(m.ngeom) if m.geom_bodyid[i] in links and m.geom_contype[i] != 0]
         door_geoms = [m.geom(f"{door.prefix}leaf").id for door in scene.doors]
         self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms)
+        self._arm_dofs = np.array(self.ik.arm_dofs)  # an index array: a list is converted on every use
+        self._base_dof_list = [int(i) for i in self._base_dof]
         # (equality id, lever qpos, hinge qpos, release angle) of each latched door.
         self._latches = [
             (
@@ -355,7 +357,8 @@ class World:
             # Arm-only IK depends on q_cmd and the set-point alone: once it has converged on
             # a set-point that stays put, the next solve would return the same zero velocity.
             # (Not while the base moves: the arm must then make up for it.)
-            base_moving = bool(np.any(np.abs(self.data.qvel[self._base_dof]) > 1e-4))
+            qvel = self.data.qvel
+            base_moving = any(abs(qvel[i]) > 1e-4 for i in self._base_dof_list)
             settled = (
                 not self._whole_body and self._ik_idle and not base_moving
                 and np.array_equal(setpoint, self._hand_setpoint)
@@ -373,8 +376,9 @@ class World:
                 q[self._base_qpos] += self.data.qvel[self._base_dof] * dt
             avoid = bool(getattr(self._controller, "avoid_collisions", False))
             v = self.ik.solve(q, setpoint, dt, self._whole_body, avoid=avoid)
-            self._ik_idle = float(np.max(np.abs(v[self.ik.arm_dofs]))) < 1e-4  # rad/s: a 1 microradian step
-            self.q_cmd = self.q_cmd + v[self.ik.arm_dofs] * dt
+            v_arm = v[self._arm_dofs]
+            self._ik_idle = float(np.max(np.abs(v_arm))) < 1e-4  # rad/s: a 1 microradian step
+            self.q_cmd = self.q_cmd + v_arm * dt
             if self._whole_body:
                 yaw = self.data.qpos[self._base_qpos[2]]
                 vx, vy, wz = v[self.ik.base_dofs]
@@ -518,19 +522,19 @@ def _approach(T_from: np.ndarray, T_to: np.ndarray, max_step: float, max_turn: f
     """Move pose ``T_from`` towards ``T_to`` by at most ``max_step`` m and ``max_turn`` rad."""
     T = T_to.copy()
     d = T_to[:3, 3] - T_from[:3, 3]
-    dist = np.linalg.norm(d)
+    dist = math.sqrt(d @ d)  # np.linalg.norm's sum for a vector, without its checks
     if dist > max_step:
         T[:3, 3] = T_from[:3, 3] + d * (max_step / dist)
-    q_from, q_to = np.zeros(4), np.zeros(4)
+    q_from, q_to = np.empty(4), np.empty(4)
     mujoco.mju_mat2Quat(q_from, T_from[:3, :3].flatten())
     mujoco.mju_mat2Quat(q_to, T_to[:3, :3].flatten())
-    dq = np.zeros(3)
+    dq = np.empty(3)
     mujoco.mju_subQuat(dq, q_to, q_from)  # rotation vector taking q_from to q_to
-    angle = np.linalg.norm(dq)
+    angle = math.sqrt(dq @ dq)
     if angle > max_turn:
         q = q_from.copy()
         mujoco.mju_quatIntegrate(q, dq / angle, max_turn)
-        mat = np.zeros(9)
+        mat = np.empty(9)
         mujoco.mju_quat2Mat(mat, q)
         T[:3, :3] = mat.reshape(3, 3)
     return T
@@ -551,6 +555,7 @@ class SimRobot:
         )
         self._map: OccupancyGrid | None = None
         self.last_frame: RGBDFrame | None = None  # the latest rgbd(), for recorders
+        self._ft_std: tuple = (None, None)  # (the SensorNoise, its F/T white noise's sigma per axis)
 
     @property
     def time(self) -> float:
@@ -595,8 +600,11 @@ class SimRobot:
         w = self._w
         d = w.data.sensordata
         reading = -np.concatenate([d[w._ft_force_adr : w._ft_force_adr + 3], d[w._ft_torque_adr : w._ft_torque_adr + 3]])
-        if w.noise.ft:
-            reading = reading + w._ft_bias + w.rng.normal(0, 1, 6) * np.repeat([w.noise.force_std, w.noise.torque_std], 3)
+        noise = w.noise
+        if noise.ft:
+            if self._ft_std[0] is not noise:
+                self._ft_std = (noise, np.repeat([noise.force_std, noise.torque_std], 3))
+            reading = reading + w._ft_bias + w.rng.normal(0, 1, 6) * self._ft_std[1]
         R = w.data.site_xmat[w._ft_site].reshape(3, 3).copy()
         if w.faults:
             D = w.injector.odom_to_true()
@@ -696,14 +704,17 @@ class SimRobot:
         self._w.hold()
 
 
+_EYE4 = np.eye(4)  # copied, not rebuilt: np.eye costs more than the pose it starts
+
+
 def _translation(x, y, z) -> np.ndarray:
-    T = np.eye(4)
+    T = _EYE4.copy()
     T[:3, 3] = (x, y, z)
     return T
 
 
 def _pose(pos, xmat) -> np.ndarray:
-    T = np.eye(4)
+    T = _EYE4.copy()
     T[:3, :3] = np.asarray(xmat).reshape(3, 3)
     T[:3, 3] = pos
     return T
@@ -857,6 +868,10 @@ class GroundTruth:
             edges=edges,
             T_world_door=T_wd,
         )
+
+    def door_angle(self, index: int = 0) -> float:
+        """``door(index).angle`` (rad) without the rest of the door's truth."""
+        return float(self._w.data.qpos[self._ids[index]["hinge"]])
 
     def base_door_clearance(self, index: int = 0, reach: float = 1.0) -> tuple[float, bool]:
         """(the smallest distance, m, between the base's hull and the door's leaf, casing or

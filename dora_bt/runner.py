@@ -156,8 +156,10 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
     ``pre_tick`` before every tick; ``recording_id`` names the recording in a viewer. The
     recording is written to ``<record>.part`` and renamed only when the run ends normally.
     The world stays open."""
+    from .memory import keep_large_buffers
     from .recording import Recorder, Sinks
 
+    keep_large_buffers()  # a frame's arrays from reused heap, not fresh pages (dora_bt.memory)
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup(robot=world.robot)
     if pre_tick is not None:

@@ -105,6 +105,13 @@ class _ReducedQP:
         self.v_max = np.array([v_max[d] for d in self.dofs.tolist()])  # every moving dof has one
         self.no_rows = np.zeros((0, len(self.dofs)))
         self.box_sense = np.zeros(len(self.dofs), dtype=np.intc)
+        self._speed_bounds: tuple | None = None  # (dt, v_max dt, -v_max dt)
+
+    def speed_bounds(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(v_max dt, -v_max dt), kept for the last dt (the control rate's)."""
+        if self._speed_bounds is None or self._speed_bounds[0] != dt:
+            self._speed_bounds = (dt, self.v_max * dt, -self.v_max * dt)
+        return self._speed_bounds[1], self._speed_bounds[2]
 
 
 class ArmIK:
@@ -179,6 +186,9 @@ class ArmIK:
                                   velocity_limit)
         self._qp_whole_body = _ReducedQP(model, sorted(arm | base), posture_cost, base_cost, damping, config_limit,
                                          velocity_limit)
+        dofs = self._qp_whole_body.dofs.tolist()  # where the base's x and y dofs sit among them
+        self._qp_whole_body.base_x = dofs.index(self._no_sideways._x)
+        self._qp_whole_body.base_y = dofs.index(self._no_sideways._y)
 
     def set_posture(self, q: np.ndarray) -> None:
         self._posture_home = np.array(q, dtype=float)
@@ -227,8 +237,9 @@ class ArmIK:
         # Posture: W = diag(cost) and e = -(q - q_target) on the arm's dofs (hinges).
         c = qp.posture_cost2 * (qd - self.posture_task.target_q[qp.qpos]) - e_hand @ W
         gain = self._config_gain  # unlimited dofs have infinite q_min/q_max
-        upper = np.minimum(qp.v_max * dt, gain * (qp.q_max - qd))
-        lower = np.maximum(-qp.v_max * dt, -gain * (qd - qp.q_min))
+        v_upper, v_lower = qp.speed_bounds(dt)
+        upper = np.minimum(v_upper, gain * (qp.q_max - qd))
+        lower = np.maximum(v_lower, -gain * (qd - qp.q_min))
         rows, row_upper = [], []
         limit = self.collision_limit if whole_body else self.arm_collision_limit if avoid else None
         if limit is not None:
@@ -237,8 +248,11 @@ class ArmIK:
             if active.any():
                 rows.append(G[active][:, qp.dofs])
                 row_upper.append(h[active])
-        if whole_body:
-            rows.append(self._no_sideways.compute_jacobian(cfg)[:, qp.dofs])
+        if whole_body:  # NoSidewaysTask.compute_jacobian's row, on the moving dofs only
+            yaw = q[self._no_sideways._yaw_qpos]
+            row = np.zeros((1, len(qp.dofs)))
+            row[0, qp.base_x], row[0, qp.base_y] = -np.sin(yaw), np.cos(yaw)
+            rows.append(row)
             row_upper.append(np.zeros(1))
         if not rows:
             x, _, exitflag, _ = daqp.solve(H, c, qp.no_rows, upper, lower, qp.box_sense)

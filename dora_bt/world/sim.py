@@ -314,22 +314,24 @@ class World:
         a0 = int(self._base_act[0])  # the base's three actuators are contiguous (x, y, yaw)
         timing = self.timing if self.timing is not None and self.timing.split else None
         physics_s = 0.0
+        ctrl, qpos = d.ctrl, d.qpos  # views of the data's buffers, fetched once
+        mj_step, steps_per_control, faults = mujoco.mj_step, self._steps_per_control, self.faults
         for _ in range(max(1, round(dt / h))):
             if self._since_control == 0:
                 self._control()
                 self._update_latches()
-                if self.faults:
+                if faults:
                     self.injector.on_control()
-            self._since_control = (self._since_control + 1) % self._steps_per_control
+            self._since_control = (self._since_control + 1) % steps_per_control
             # The velocity set-point follows the heading every physics step (no sideways
             # drift while turning); a base at rest with nothing commanded needs no update.
             if base.v or base.omega or base.v_cmd or base.omega_cmd:
-                d.ctrl[a0 : a0 + 3] = base.update(d.qpos[yaw_adr], h)
+                ctrl[a0], ctrl[a0 + 1], ctrl[a0 + 2] = base.update(qpos[yaw_adr], h)
             if timing is None:
-                mujoco.mj_step(m, d)
+                mj_step(m, d)
             else:
                 t0 = time.perf_counter()
-                mujoco.mj_step(m, d)
+                mj_step(m, d)
                 physics_s += time.perf_counter() - t0
         if timing is not None:
             timing.charge("physics", physics_s)

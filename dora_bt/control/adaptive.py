@@ -275,8 +275,9 @@ class AdaptiveDoorController:
             self._v_curr = v_ref.copy()
             if cfg.kinematic_update:
                 self._chord_update(p)
-        x_start = self._p_start - _horizontal(self._p_hinge)
-        x_now = p - _horizontal(self._p_hinge)
+        hinge = _horizontal(self._p_hinge)
+        x_start = self._p_start - hinge
+        x_now = p - hinge
         swept_ccw = float(np.arctan2(x_start[0] * x_now[1] - x_start[1] * x_now[0], x_start @ x_now))
         yaw = float(np.angle(np.exp(1j * (self._yaw0 + swept_ccw))))
         return ControlOutput(

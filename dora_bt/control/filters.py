@@ -312,7 +312,8 @@ class WrenchConditioner:
         rise = n[-1] - n[-2] if len(n) >= 2 else 0.0
         before = n[-2] - n[-3] if len(n) >= 3 else 0.0
         R = np.asarray(R_world_sensor)
-        return ForceSample(R @ force, self.taring, float(stale), event, R @ (f - bias), rise, before)
+        tared_now = tared if event is None else f - bias  # a tared step moved the bias
+        return ForceSample(R @ force, self.taring, float(stale), event, R @ tared_now, rise, before)
 
 
 def _norm(v: np.ndarray) -> float:

@@ -24,7 +24,7 @@ from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
 from .grasping import Release, _let_go_text
 from .skill import FAILURE, GRIPPER_OPEN, RUNNING, SUCCESS, ForceLaw, LawSkill, SkillResult
-from .target import Z_WORLD, DoorTarget, _rotation
+from .target import Z_WORLD, DoorTarget, _EYE4, _rotation
 
 
 @dataclass
@@ -182,7 +182,7 @@ class _OpenLaw(ForceLaw):
             self._following = True
             self.events.append("load gone: the base follows the hand (arm-only IK)")
         self.p_cmd = self.p_cmd + (out.v_ref * scale + self._yield(force, dt)) * dt
-        T = np.eye(4)
+        T = _EYE4.copy()
         T[:3, :3] = _rotation(Z_WORLD, out.hand_yaw_world) @ self.R0
         T[:3, 3] = self.p_cmd
         tr = self.skill.trace

@@ -272,6 +272,7 @@ def leaf_push_base_pose(target: DoorTarget, clearance: float = 0.08, reach: floa
 
 
 _EYE3 = np.eye(3)
+_EYE4 = np.eye(4)  # copied where a pose starts: np.eye costs more, at 100 Hz
 _AXIS_K: dict[bytes, np.ndarray] = {}  # axis (its bytes) -> the cross-product matrix of it normalised
 
 

@@ -19,7 +19,7 @@ from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
 from .grasping import Release, _let_go_text
 from .skill import FAILURE, RUNNING, SUCCESS, ForceLaw, LawSkill, SkillResult
-from .target import Z_WORLD, DoorTarget, _rotation, resolve_grasp_yaw
+from .target import Z_WORLD, DoorTarget, _EYE4, _rotation, resolve_grasp_yaw
 
 
 class Unlatch(LawSkill):
@@ -86,7 +86,7 @@ class Unlatch(LawSkill):
         tg = self.target
         R = _rotation(self.spindle_axis, theta)
         s = tg.spindle_world
-        T = np.eye(4)
+        T = _EYE4.copy()
         T[:3, :3] = R @ self.T_grasp[:3, :3]
         T[:3, 3] = s + R @ (self.T_grasp[:3, 3] - s) + give * tg.n_open_world
         return T

@@ -183,6 +183,9 @@ class World:
         door_geoms = [m.geom(f"{door.prefix}leaf").id for door in scene.doors]
         self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms)
         self._arm_dofs = np.array(self.ik.arm_dofs)  # an index array: a list is converted on every use
+        # Contiguous index sets as slices (a view, not a gather), where they are.
+        self._arm_qpos_at = _as_slice(self._arm_qpos)
+        self._arm_act_at = _as_slice(self._arm_act)
         self._base_dof_list = [int(i) for i in self._base_dof]
         # (equality id, lever qpos, hinge qpos, release angle) of each latched door.
         self._latches = [
@@ -338,7 +341,7 @@ class World:
 
     def _q_for_ik(self) -> np.ndarray:
         q = self.data.qpos.copy()
-        q[self._arm_qpos] = self.q_cmd
+        q[self._arm_qpos_at] = self.q_cmd
         return q
 
     def _control(self) -> None:
@@ -385,7 +388,7 @@ class World:
                 yaw = self.data.qpos[self._base_qpos[2]]
                 vx, vy, wz = v[self.ik.base_dofs]
                 self.base.command(vx * np.cos(yaw) + vy * np.sin(yaw), wz)
-        self.data.ctrl[self._arm_act] = self.q_cmd
+        self.data.ctrl[self._arm_act_at] = self.q_cmd
 
     def _update_latches(self) -> None:
         qpos = self.data.qpos
@@ -601,7 +604,8 @@ class SimRobot:
         """
         w = self._w
         d = w.data.sensordata
-        reading = -np.concatenate([d[w._ft_force_adr : w._ft_force_adr + 3], d[w._ft_torque_adr : w._ft_torque_adr + 3]])
+        a, b = w._ft_force_adr, w._ft_torque_adr
+        reading = -d[a : a + 6] if b == a + 3 else -np.concatenate([d[a : a + 3], d[b : b + 3]])
         noise = w.noise
         if noise.ft:
             if self._ft_std[0] is not noise:
@@ -704,6 +708,14 @@ class SimRobot:
 
     def stop(self) -> None:
         self._w.hold()
+
+
+def _as_slice(index: np.ndarray):
+    """``index`` (ascending, contiguous) as a slice, else as it is."""
+    index = np.asarray(index)
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
 
 
 _EYE4 = np.eye(4)  # copied, not rebuilt: np.eye costs more than the pose it starts

@@ -25,8 +25,8 @@ another counts only for itself): physics (mj_step), ik (ArmIK.solve), hand_contr
 (the control laws skills run in the 100 Hz control step: the adaptive opening law, its
 F/T conditioning), control (the rest of that step: set-points, sensor reads),
 rendering (the camera's 640x480 RGB and depth renders), perception (the rest of an RGB-D
-frame, its depth noise, and perception's detection, estimation, fusion and view checks),
-tree (ticking the tree: the behaviours and the tree language, perception excepted),
+frame, its depth noise, and perception's hole filling, detection, estimation, fusion and
+view checks), tree (ticking the tree: the behaviours and the tree language, perception excepted),
 recording (the Rerun recorder's per-tick handler, its live-view renders included) and
 other (what none of these took: the loop, the base's per-step set-points, the latches,
 the scoring handlers). ``background_cpu_s`` is the CPU time the process's other threads
@@ -59,12 +59,22 @@ LABELS = {
 # a mission is timed, so that its CPU time is charged to "perception".
 _PERCEPTION_FUNCTIONS = ("estimate_door", "estimate_door_from_detection", "estimate_handle", "fuse_door_estimates",
                          "fuse_handle_estimates", "check_view", "propose_base_pose")
+# ... and what behaviours import by name from perception's modules (looked up on the importing
+# module): the depth's hole filling, the ajar check, the face check on arrival. Until
+# these were wrapped too, their time went to "tree".
+_PERCEPTION_IMPORTS = {"behaviours.perception": ("fill_speckle_holes", "measure_ajar"),
+                       "behaviours.navigation": ("measure_ajar", "observe_plane_near")}
 
 
 def _instrument_perception(timing):
+    import importlib
+
     from .. import perception
 
     saved = [(perception, name, getattr(perception, name)) for name in _PERCEPTION_FUNCTIONS]
+    for module_name, names in _PERCEPTION_IMPORTS.items():
+        module = importlib.import_module(f"dora_bt.{module_name}")
+        saved += [(module, name, getattr(module, name)) for name in names]
     detector = perception.GeometricDoorDetector
     saved.append((detector, "detect", vars(detector)["detect"]))
     for owner, name, fn in saved:

@@ -182,6 +182,11 @@ class World:
         arm_geoms = [i for i in range(m.ngeom) if m.geom_bodyid[i] in links and m.geom_contype[i] != 0]
         door_geoms = [m.geom(f"{door.prefix}leaf").id for door in scene.doors]
         self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms)
+        self._arm_dofs = np.array(self.ik.arm_dofs)  # an index array: a list is converted on every use
+        # Contiguous index sets as slices (a view, not a gather), where they are.
+        self._arm_qpos_at = _as_slice(self._arm_qpos)
+        self._arm_act_at = _as_slice(self._arm_act)
+        self._base_dof_list = [int(i) for i in self._base_dof]
         # (equality id, lever qpos, hinge qpos, release angle) of each latched door.
         self._latches = [
             (
@@ -312,29 +317,31 @@ class World:
         a0 = int(self._base_act[0])  # the base's three actuators are contiguous (x, y, yaw)
         timing = self.timing if self.timing is not None and self.timing.split else None
         physics_s = 0.0
+        ctrl, qpos = d.ctrl, d.qpos  # views of the data's buffers, fetched once
+        mj_step, steps_per_control, faults = mujoco.mj_step, self._steps_per_control, self.faults
         for _ in range(max(1, round(dt / h))):
             if self._since_control == 0:
                 self._control()
                 self._update_latches()
-                if self.faults:
+                if faults:
                     self.injector.on_control()
-            self._since_control = (self._since_control + 1) % self._steps_per_control
+            self._since_control = (self._since_control + 1) % steps_per_control
             # The velocity set-point follows the heading every physics step (no sideways
             # drift while turning); a base at rest with nothing commanded needs no update.
             if base.v or base.omega or base.v_cmd or base.omega_cmd:
-                d.ctrl[a0 : a0 + 3] = base.update(d.qpos[yaw_adr], h)
+                ctrl[a0], ctrl[a0 + 1], ctrl[a0 + 2] = base.update(qpos[yaw_adr], h)
             if timing is None:
-                mujoco.mj_step(m, d)
+                mj_step(m, d)
             else:
                 t0 = time.perf_counter()
-                mujoco.mj_step(m, d)
+                mj_step(m, d)
                 physics_s += time.perf_counter() - t0
         if timing is not None:
             timing.charge("physics", physics_s)
 
     def _q_for_ik(self) -> np.ndarray:
         q = self.data.qpos.copy()
-        q[self._arm_qpos] = self.q_cmd
+        q[self._arm_qpos_at] = self.q_cmd
         return q
 
     def _control(self) -> None:
@@ -355,7 +362,8 @@ class World:
             # Arm-only IK depends on q_cmd and the set-point alone: once it has converged on
             # a set-point that stays put, the next solve would return the same zero velocity.
             # (Not while the base moves: the arm must then make up for it.)
-            base_moving = bool(np.any(np.abs(self.data.qvel[self._base_dof]) > 1e-4))
+            qvel = self.data.qvel
+            base_moving = any(abs(qvel[i]) > 1e-4 for i in self._base_dof_list)
             settled = (
                 not self._whole_body and self._ik_idle and not base_moving
                 and np.array_equal(setpoint, self._hand_setpoint)
@@ -373,13 +381,14 @@ class World:
                 q[self._base_qpos] += self.data.qvel[self._base_dof] * dt
             avoid = bool(getattr(self._controller, "avoid_collisions", False))
             v = self.ik.solve(q, setpoint, dt, self._whole_body, avoid=avoid)
-            self._ik_idle = float(np.max(np.abs(v[self.ik.arm_dofs]))) < 1e-4  # rad/s: a 1 microradian step
-            self.q_cmd = self.q_cmd + v[self.ik.arm_dofs] * dt
+            v_arm = v[self._arm_dofs]
+            self._ik_idle = float(np.max(np.abs(v_arm))) < 1e-4  # rad/s: a 1 microradian step
+            self.q_cmd = self.q_cmd + v_arm * dt
             if self._whole_body:
                 yaw = self.data.qpos[self._base_qpos[2]]
                 vx, vy, wz = v[self.ik.base_dofs]
                 self.base.command(vx * np.cos(yaw) + vy * np.sin(yaw), wz)
-        self.data.ctrl[self._arm_act] = self.q_cmd
+        self.data.ctrl[self._arm_act_at] = self.q_cmd
 
     def _update_latches(self) -> None:
         qpos = self.data.qpos
@@ -518,19 +527,19 @@ def _approach(T_from: np.ndarray, T_to: np.ndarray, max_step: float, max_turn: f
     """Move pose ``T_from`` towards ``T_to`` by at most ``max_step`` m and ``max_turn`` rad."""
     T = T_to.copy()
     d = T_to[:3, 3] - T_from[:3, 3]
-    dist = np.linalg.norm(d)
+    dist = math.sqrt(d @ d)  # np.linalg.norm's sum for a vector, without its checks
     if dist > max_step:
         T[:3, 3] = T_from[:3, 3] + d * (max_step / dist)
-    q_from, q_to = np.zeros(4), np.zeros(4)
+    q_from, q_to = np.empty(4), np.empty(4)
     mujoco.mju_mat2Quat(q_from, T_from[:3, :3].flatten())
     mujoco.mju_mat2Quat(q_to, T_to[:3, :3].flatten())
-    dq = np.zeros(3)
+    dq = np.empty(3)
     mujoco.mju_subQuat(dq, q_to, q_from)  # rotation vector taking q_from to q_to
-    angle = np.linalg.norm(dq)
+    angle = math.sqrt(dq @ dq)
     if angle > max_turn:
         q = q_from.copy()
         mujoco.mju_quatIntegrate(q, dq / angle, max_turn)
-        mat = np.zeros(9)
+        mat = np.empty(9)
         mujoco.mju_quat2Mat(mat, q)
         T[:3, :3] = mat.reshape(3, 3)
     return T
@@ -551,6 +560,7 @@ class SimRobot:
         )
         self._map: OccupancyGrid | None = None
         self.last_frame: RGBDFrame | None = None  # the latest rgbd(), for recorders
+        self._ft_std: tuple = (None, None)  # (the SensorNoise, its F/T white noise's sigma per axis)
 
     @property
     def time(self) -> float:
@@ -594,9 +604,13 @@ class SimRobot:
         """
         w = self._w
         d = w.data.sensordata
-        reading = -np.concatenate([d[w._ft_force_adr : w._ft_force_adr + 3], d[w._ft_torque_adr : w._ft_torque_adr + 3]])
-        if w.noise.ft:
-            reading = reading + w._ft_bias + w.rng.normal(0, 1, 6) * np.repeat([w.noise.force_std, w.noise.torque_std], 3)
+        a, b = w._ft_force_adr, w._ft_torque_adr
+        reading = -d[a : a + 6] if b == a + 3 else -np.concatenate([d[a : a + 3], d[b : b + 3]])
+        noise = w.noise
+        if noise.ft:
+            if self._ft_std[0] is not noise:
+                self._ft_std = (noise, np.repeat([noise.force_std, noise.torque_std], 3))
+            reading = reading + w._ft_bias + w.rng.normal(0, 1, 6) * self._ft_std[1]
         R = w.data.site_xmat[w._ft_site].reshape(3, 3).copy()
         if w.faults:
             D = w.injector.odom_to_true()
@@ -696,14 +710,25 @@ class SimRobot:
         self._w.hold()
 
 
+def _as_slice(index: np.ndarray):
+    """``index`` (ascending, contiguous) as a slice, else as it is."""
+    index = np.asarray(index)
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
+
+
+_EYE4 = np.eye(4)  # copied, not rebuilt: np.eye costs more than the pose it starts
+
+
 def _translation(x, y, z) -> np.ndarray:
-    T = np.eye(4)
+    T = _EYE4.copy()
     T[:3, 3] = (x, y, z)
     return T
 
 
 def _pose(pos, xmat) -> np.ndarray:
-    T = np.eye(4)
+    T = _EYE4.copy()
     T[:3, :3] = np.asarray(xmat).reshape(3, 3)
     T[:3, 3] = pos
     return T
@@ -857,6 +882,10 @@ class GroundTruth:
             edges=edges,
             T_world_door=T_wd,
         )
+
+    def door_angle(self, index: int = 0) -> float:
+        """``door(index).angle`` (rad) without the rest of the door's truth."""
+        return float(self._w.data.qpos[self._ids[index]["hinge"]])
 
     def base_door_clearance(self, index: int = 0, reach: float = 1.0) -> tuple[float, bool]:
         """(the smallest distance, m, between the base's hull and the door's leaf, casing or

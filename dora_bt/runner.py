@@ -21,13 +21,15 @@ import py_trees
 from .bt import SKIPPED
 from .errors import DoraError, InvalidSpec
 from .navigation import clearance_map
-from .tree import DEFAULT_TREE, KITCHEN_TREE, TICK_DT, TREES_DIR, blackboard_value, load_tree, tick_until_done
+from .tree import TICK_DT, TREES_DIR, blackboard_value, load_tree, scene_tree, tick_until_done
 
 RECORDINGS_DIR = TREES_DIR.parent / "recordings"
 DEFAULT_TIME_LIMIT = 240.0  # s of simulated time (--time-limit); the tree's own Timeout may end it sooner
 OPENED_DEG = 90.0  # a door counts as opened once its true angle reached this
 KITCHEN_START_M = 2.0  # m: the kitchen's default start, from the target front's face
 HINT_SIGMA_M = 0.03  # m per axis: how roughly the kitchen mission points at its target front
+LID_START_M = 2.0  # m: the lid mission's default start, from the lid's face
+FRONT_NODES = ("NavigateToFront", "DetectFront")  # a tree with one of these opens a front, on the door-opening scene the lid
 FALLBACKS = ("Fallback", "ReactiveFallback", "AsyncFallback")
 
 
@@ -63,14 +65,22 @@ class Start:
         return cls(*values)
 
 
-def start_pose(world, start: Start) -> tuple[float, float, float]:
+def opens_lid(scene: str, root) -> bool:
+    """Whether the tree ``root`` on ``scene`` is a mission on the thesis's box lid: the
+    door-opening scene with a tree of the fronts' nodes (trees/open_lid.xml, its default);
+    the door's trees there open the wall's door as before."""
+    return scene == "door-opening" and any(getattr(n, "bt_id", "") in FRONT_NODES for n in root.iterate())
+
+
+def start_pose(world, start: Start, target: str = "door") -> tuple[float, float, float]:
     """World base pose for ``start`` (scenario set-up: the door's true pose places the robot;
-    in the kitchen, the target front's: ``distance`` from its face, 2 m by default)."""
-    if world.scene.kitchen is not None:
-        front = world.truth.cabinet()
+    in the kitchen, the target front's: ``distance`` from its face, 2 m by default; with
+    ``target="lid"`` the box lid's, 2 m by default)."""
+    if world.scene.kitchen is not None or target == "lid":
+        front = world.truth.cabinet() if target != "lid" else world.truth.lid()
         n = front.normal[:2] / np.linalg.norm(front.normal[:2])
         left = np.array([n[1], -n[0]])
-        d = KITCHEN_START_M if start == Start() else start.distance
+        d = (KITCHEN_START_M if target != "lid" else LID_START_M) if start == Start() else start.distance
         xy = front.handle_point_closed[:2] + d * n + start.lateral * left
         yaw = math.atan2(-n[1], -n[0]) + start.heading
         return float(xy[0]), float(xy[1]), float(yaw)
@@ -114,12 +124,13 @@ def run_mission(
     monitor protocol on that port (:mod:`dora_bt.groot`). ``look`` (a DoorLook), ``noise`` (a
     SensorNoise) and ``faults`` (:mod:`dora_bt.world.faults`) shape the world; ``cabinet`` ((field,
     value) pairs) the kitchen's target front."""
-    tree_path = Path(tree_path) if tree_path is not None else (KITCHEN_TREE if scene == "kitchen" else DEFAULT_TREE)
+    tree_path = Path(tree_path) if tree_path is not None else scene_tree(scene)
     py_trees.blackboard.Blackboard.storage.clear()
     root = load_tree(tree_path, nodes=nodes)
+    lid = opens_lid(scene, root)
     for problem in root.warnings if warn is not None else ():
-        if scene == "kitchen" and "{target_hint} is read here but no node writes it" in str(problem):
-            continue  # the kitchen mission's instruction: execute() writes it
+        if (scene == "kitchen" or lid) and "{target_hint} is read here but no node writes it" in str(problem):
+            continue  # the kitchen's (the lid's) mission's instruction: execute() writes it
         warn(str(problem))
     publisher = None
     if groot is not None:
@@ -128,7 +139,7 @@ def run_mission(
         publisher = Groot2Publisher(root, port=groot)
     try:
         world = make_world(scene, door=door, start=start, seed=seed, look=look, noise=noise, faults=faults,
-                           cabinet=cabinet)
+                           cabinet=cabinet, target="lid" if lid else "door")
         try:
             return execute(root, world, time_limit=time_limit, record=record, progress=progress, snapshot=snapshot,
                            live=live, pace=pace, handlers=[publisher] if publisher is not None else None)
@@ -141,16 +152,16 @@ def run_mission(
 
 
 def make_world(scene: str = "workshop", door=None, start: Start = Start(), seed: int | None = None, scene_obj=None,
-               noise=None, look=None, faults=(), cabinet=()):
+               noise=None, look=None, faults=(), cabinet=(), target: str = "door"):
     """A world of ``scene`` (or of the already built ``scene_obj``) with the robot at ``start``
     (``noise``: the sensors' :class:`~dora_bt.world.SensorNoise`, default on; ``look``: the
-    door's colours; ``faults``: what goes wrong)."""
+    door's colours; ``faults``: what goes wrong; ``target="lid"``: ``start`` from the box lid)."""
     from .world import SensorNoise, World, build_scene
 
     if scene_obj is None:
         scene_obj = build_scene(scene, door=door, seed=seed, look=look, faults=faults, cabinet=cabinet)
     world = World(scene_obj, seed=seed or 0, noise=noise if noise is not None else SensorNoise(), faults=faults)
-    pose = start_pose(world, start)
+    pose = start_pose(world, start, target)
     grid = world.robot.static_map()
     i, j = grid.cell_of(pose[:2])
     clearance = clearance_map(grid)
@@ -184,6 +195,12 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
         hint = world.truth.cabinet().handle_point_closed + hint_rng.normal(0.0, HINT_SIGMA_M, 3)
         py_trees.blackboard.Blackboard.storage["/target_hint"] = hint
         front = PeakFront(world)
+    elif opens_lid(world.scene.name, root):
+        # The lid mission's instruction, as the kitchen's: the lid's handle, pointed at roughly.
+        hint_rng = np.random.default_rng([11, world.scene.seed or 0])
+        hint = world.truth.lid().handle_point_closed + hint_rng.normal(0.0, HINT_SIGMA_M, 3)
+        py_trees.blackboard.Blackboard.storage["/target_hint"] = hint
+        front = PeakLid(world)
     if pre_tick is not None:
         tree.add_pre_tick_handler(pre_tick)
     limit = time_limit or DEFAULT_TIME_LIMIT
@@ -422,6 +439,46 @@ class PeakFront:
         return figures
 
 
+class PeakLid:
+    """Scoring the thesis's box lid from the simulator's truth after every tick, as
+    :class:`PeakFront` scores a kitchen front: its largest angle, and at the end the
+    outcome's ``target_kind`` ("lid"), ``opened`` (>= 90 deg at some tick) and the figures
+    beside them (``lid_angle_deg`` now, ``max_lid_angle_deg``)."""
+
+    def __init__(self, world):
+        self.world = world
+        self.peak = 0.0  # rad
+
+    def __call__(self, tree) -> None:
+        self.peak = max(self.peak, self.world.truth.lid().angle)
+
+    def figures(self, tree, outcome: dict) -> dict:
+        truth = self.world.truth.lid()
+        peak_deg = math.degrees(self.peak)
+        opened = peak_deg >= OPENED_DEG
+        joint = next((n.joint_kind for n in tree.root.iterate() if getattr(n, "bt_id", "") == "OpenFront"), None)
+        front = blackboard_value("front_measured")
+        if outcome["status"] == "SUCCESS":
+            outcome["reason"] = (f"tree succeeded; the lid opened to {peak_deg:.0f} deg"
+                                 + ("" if opened else " (not counted as opened)"))
+        figures = {
+            "target_kind": "lid",
+            "opened": bool(opened),
+            "target_open_fraction": round(self.peak / math.radians(OPENED_DEG), 4),
+            "target_position": round(truth.angle, 4),  # rad, now
+            "target_hinge": truth.hinge_side,
+            "kind_measured": getattr(front, "kind", None),
+            "joint_estimated": joint,
+            "lid_angle_deg": round(math.degrees(truth.angle), 2),
+            "max_lid_angle_deg": round(peak_deg, 2),
+        }
+        if front is not None:
+            figures["handle_error_m"] = float(np.linalg.norm(front.p_handle - truth.handle_point_closed))
+            figures["hinge_error_m"] = (float(np.linalg.norm((front.p_hinge - truth.hinge_point)[:2]))
+                                        if front.p_hinge is not None else None)
+        return figures
+
+
 class Passage:
     """Scoring a pass through the doorway (a tree with a ``PassThrough`` node), from the
     simulator's truth after every tick: the smallest distance between the base's hull and
@@ -525,7 +582,7 @@ def run_cli(args, door, nodes=None, look=None, noise=None, faults=(), cabinet=()
     if args.record:
         record = Path(args.record)
     elif not args.no_record and not live.live:  # watching live records to a file only with --record
-        stem = Path(args.tree).stem if args.tree else (KITCHEN_TREE if args.scene == "kitchen" else DEFAULT_TREE).stem
+        stem = Path(args.tree).stem if args.tree else scene_tree(args.scene).stem
         RECORDINGS_DIR.mkdir(exist_ok=True)
         record = RECORDINGS_DIR / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}.rrd"
     outcome = run_mission(

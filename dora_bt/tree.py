@@ -25,10 +25,18 @@ from .interface import Robot
 TREES_DIR = Path(__file__).resolve().parent.parent / "trees"
 DEFAULT_TREE = TREES_DIR / "open_door.xml"
 KITCHEN_TREE = TREES_DIR / "open_kitchen.xml"  # the kitchen scene's default: its target front, drawer or door
+LID_TREE = TREES_DIR / "open_lid.xml"  # the door-opening scene's default: the thesis's box lid
+
 TICK_DT = 0.05  # s of simulated time per tick
 
-__all__ = ["DEFAULT_TREE", "TICK_DT", "TREES_DIR", "TreeProblems", "blackboard_value", "check_tree",
-           "dora_nodes", "groot_nodes_model", "load_tree", "registry", "tick_until_done"]
+__all__ = ["DEFAULT_TREE", "KITCHEN_TREE", "LID_TREE", "TICK_DT", "TREES_DIR", "TreeProblems", "blackboard_value",
+           "check_tree", "dora_nodes", "groot_nodes_model", "load_tree", "registry", "scene_tree", "tick_until_done"]
+
+
+def scene_tree(scene: str) -> Path:
+    """The tree ``dora-bt run --scene SCENE`` runs when it names none: the kitchen's front,
+    the door-opening scene's box lid, elsewhere the door."""
+    return {"kitchen": KITCHEN_TREE, "door-opening": LID_TREE}.get(scene, DEFAULT_TREE)
 
 
 # The XML IDs of dora-bt's own behaviours (dora_bt.behaviours), listed here so that a tree

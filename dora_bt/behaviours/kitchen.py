@@ -16,10 +16,14 @@ import numpy as np
 from py_trees.ports import PortInformation
 
 from .. import skills
+from ..control import AdaptiveConfig
+from ..control.adaptive import scaled_to_radius
+from ..errors import DoraError
 from ..perception.fronts import FrontEstimate, classify_front, estimate_front
 from ..perception.holes import fill_speckle_holes
 from ..skills.articulated import FrontTarget, OpenFront as OpenFrontSkill, ReleaseFront as ReleaseFrontSkill
 from ..skills.articulated import front_standoff_base_pose, look_pose
+from ..skills.target import DoorTarget, standoff_base_pose
 from .base import RobotBehaviour, Status, parameter
 from .manipulation import ForceSkillChain, SkillChain
 from .navigation import Navigate
@@ -28,6 +32,7 @@ _HINT = PortInformation(data_type=np.ndarray, required=False,
                         description="a rough point (world, m) on the target front's handle: the mission's pointer")
 _FRONT = {"target": PortInformation(data_type=FrontTarget, description="the front as measured (FrontTarget)")}
 
+HINGE_LAW_ALPHA = 0.0005  # m/(N s): the hinge law's loop gain on the lid (bench hinge-offset's LID_ALPHA)
 LOOK_BASE_M = 1.4  # m: the base's centre from the hint when looking at it (the camera 0.6 m ahead of it)
 LOOK_CAMERA_OUT, LOOK_CAMERA_UP = 0.8, 0.35  # m: the camera's place, out from the hint and above it
 # A second look, from farther out, when the first did not show both of the front's vertical
@@ -39,6 +44,16 @@ LOOK_AGAIN_OUT, LOOK_AGAIN_UP = 1.15, 0.45
 def _towards_robot(robot, p_world) -> np.ndarray:
     d = np.array([*(robot.odometry().xy - np.asarray(p_world, dtype=float)[:2]), 0.0])
     return d / max(np.linalg.norm(d), 1e-9)
+
+
+def hinge_target(front: FrontTarget) -> DoorTarget:
+    """A hinged front as the hinge law's DoorTarget: a pull "door" with no latch, its bar
+    along the front towards the hinge (as :meth:`dora_bt.world.sim.GroundTruth.lid`'s)."""
+    to_hinge = front.p_hinge_world - front.p_handle_world
+    to_hinge = to_hinge - (to_hinge @ front.n_out_world) * front.n_out_world
+    to_hinge[2] = 0.0
+    return DoorTarget(front.p_handle_world, to_hinge / max(np.linalg.norm(to_hinge), 1e-9), front.n_out_world,
+                      front.p_hinge_world, "pull", front.handle_length)
 
 
 def front_target(est: FrontEstimate) -> FrontTarget:
@@ -54,12 +69,16 @@ def front_target(est: FrontEstimate) -> FrontTarget:
 class NavigateToFront(Navigate):
     """Drive to look at the front ``hint`` points at (``mode="look"``: the base
     ``LOOK_BASE_M`` m from it, facing it), or to the stand-off for opening ``target``
-    (``mode="standoff"``, :func:`dora_bt.skills.articulated.front_standoff_base_pose`)."""
+    (``mode="standoff"``, :func:`dora_bt.skills.articulated.front_standoff_base_pose`;
+    ``mode="hinge"``: a hinged front's for the hinge law, a pull door's,
+    :func:`dora_bt.skills.standoff_base_pose`, where ``bench hinge-offset --object lid``
+    parks)."""
 
     INPUT_PORTS = {
         "hint": _HINT,
         "target": PortInformation(data_type=FrontTarget, required=False, description="the front as measured"),
-        "mode": parameter(str, "standoff", "'look' (at the hint) or 'standoff' (to open target)"),
+        "mode": parameter(str, "standoff", "'look' (at the hint), 'standoff' (to open target) or 'hinge' (to "
+                                             "open a hinged target under the hinge law)"),
         "timeout": parameter(float, 60.0, "give up after this long (s of robot time)"),
     }
     OUTPUT_PORTS = {"goal": PortInformation(data_type=tuple, required=False, description="(x, y, yaw) base goal")}
@@ -89,6 +108,8 @@ class NavigateToFront(Navigate):
             n = _towards_robot(self.robot, p)
             xy = p[:2] + n[:2] * LOOK_BASE_M
             return float(xy[0]), float(xy[1]), float(math.atan2(-n[1], -n[0]))
+        if self.mode == "hinge" and target.p_hinge_world is not None:
+            return standoff_base_pose(hinge_target(target))
         return front_standoff_base_pose(target)
 
 
@@ -99,7 +120,14 @@ class DetectFront(RobotBehaviour):
     hint: SUCCESS with ``target`` (a FrontTarget) and ``front`` (the FrontEstimate), after
     the arm has gone home; FAILURE when no handle is found near the hint."""
 
-    INPUT_PORTS = {"hint": _HINT, "frames": parameter(int, 3, "frames whose depth is averaged")}
+    INPUT_PORTS = {
+        "hint": _HINT,
+        "frames": parameter(int, 3, "frames whose depth is averaged"),
+        "faces": parameter(int, 1, "vertical planes tried in turn for the one the hinted handle stands off"),
+        "min_handle": parameter(float, 0.06, "the shortest handle bar (m)"),
+        "edges": parameter(str, "seams", "the front's sides: 'seams' (between fronts in a row, by colour) or "
+                                         "'outline' (where its face's depth ends: a front on its own, a box's lid)"),
+    }
     OUTPUT_PORTS = {
         "target": PortInformation(data_type=FrontTarget, required=False, description="the front (FrontTarget)"),
         "front": PortInformation(data_type=FrontEstimate, required=False, description="the FrontEstimate"),
@@ -108,6 +136,10 @@ class DetectFront(RobotBehaviour):
     def initialise(self) -> None:
         self._hint = self.input_or_none("hint")
         self._frames_wanted = int(self.get_input("frames"))
+        self._settings = dict(faces=int(self.get_input("faces")), min_handle=float(self.get_input("min_handle")),
+                              edges=str(self.get_input("edges")))
+        if self._settings["edges"] not in ("seams", "outline"):
+            raise DoraError(f"DetectFront edges must be 'seams' or 'outline', got {self._settings['edges']!r}")
         self._frames: list = []
         self._estimates: list = []
         self._phase = "look"
@@ -152,12 +184,17 @@ class DetectFront(RobotBehaviour):
             frame = dataclasses.replace(self._frames[-1], depth=mean)
             if self._first is not None:
                 # The handle as measured close up; the kind, the hinge and the edges from afar.
-                kind, hinge, edges = classify_front(frame, None, self._first.p_handle)
+                if self._settings["edges"] == "seams":
+                    kind, hinge, edges = classify_front(frame, None, self._first.p_handle)
+                else:  # the face the handle stands off, as on the first look (not the wall behind)
+                    again = estimate_front(frame, self._first.p_handle, max_hint_m=0.05, **self._settings)
+                    kind, hinge, edges = ((again.kind, again.p_hinge, again.front_s) if again is not None
+                                          else (None, None, (None, None)))
                 est = dataclasses.replace(self._first, kind=kind, p_hinge=hinge, front_s=edges)
                 if kind is None:
                     self.event(f"front's edges still not both in view (seams at {edges}): taken for a drawer")
             else:
-                est = estimate_front(frame, self._hint)
+                est = estimate_front(frame, self._hint, **self._settings)
             if self._first is None and est is not None and est.kind is None:
                 # A seam out of view: look again from farther out, for the front's edges only.
                 self._first = est
@@ -216,12 +253,21 @@ class OpenFront(ForceSkillChain):
     """Open the grasped front: a drawer to its stop, a cabinet door to ``target_angle_deg``,
     the joint estimated from the hand's path (:class:`dora_bt.skills.articulated.OpenFront`);
     on the force limit or a lost grasp it lets go and fails. ``joint`` gets the law's
-    verdict (``"prismatic"`` or ``"revolute"``)."""
+    verdict (``"prismatic"`` or ``"revolute"``).
+
+    ``law="hinge"``: a small hinged front whose hinge perception measured (the thesis's box
+    lid) opens under the thesis's hinge law instead (:class:`dora_bt.skills.AdaptiveOpen`,
+    the arm alone, its gains scaled to the measured radius, loop gain ``alpha``), as
+    ``dora-bt bench hinge-offset --object lid`` opens it: on the 0.12 m lid the joint law's
+    set-point swung the grasp +-40 N at 5 Hz (peaks 57-75 N, one 89 N)."""
 
     INPUT_PORTS = {
         **_FRONT,
         "force_limit": parameter(float, 80.0, "let go and fail above this hand force (N)"),
         "target_angle_deg": parameter(float, 90.0, "open a door to this angle (deg)"),
+        "law": parameter(str, "joint", "'joint' (the law for an unknown joint) or 'hinge' (the thesis's, about "
+                                       "the measured hinge: a small front, the lid)"),
+        "alpha": parameter(float, HINGE_LAW_ALPHA, "law='hinge': the loop gain (m/(N s))"),
     }
     OUTPUT_PORTS = {"joint": PortInformation(data_type=str, required=False, description="the joint the law found")}
 
@@ -231,14 +277,26 @@ class OpenFront(ForceSkillChain):
 
     def make_skills(self):
         self.joint_kind = None
-        return [OpenFrontSkill(self.get_input("target"), force_limit=float(self.get_input("force_limit")),
-                               target_angle=math.radians(float(self.get_input("target_angle_deg"))))]
+        target = self.get_input("target")
+        force_limit = float(self.get_input("force_limit"))
+        angle = math.radians(float(self.get_input("target_angle_deg")))
+        law = str(self.get_input("law"))
+        if law not in ("joint", "hinge"):
+            raise DoraError(f"OpenFront law must be 'joint' or 'hinge', got {law!r}")
+        if law == "hinge":
+            if target.p_hinge_world is None:
+                raise DoraError("OpenFront law='hinge' needs a hinged front (perception found a drawer)")
+            config = dataclasses.replace(scaled_to_radius(AdaptiveConfig(), target.radius),
+                                         alpha=float(self.get_input("alpha")))
+            return [skills.AdaptiveOpen(hinge_target(target), config=config, force_limit=force_limit,
+                                        target_angle=angle, base="fixed")]
+        return [OpenFrontSkill(target, force_limit=force_limit, target_angle=angle)]
 
     def on_poll(self, skill, result) -> None:
         super().on_poll(skill, result)
         if result.done:
-            self.joint_kind = skill.joint_kind
-            self._set_output("joint", skill.joint_kind or "")
+            self.joint_kind = getattr(skill, "joint_kind", "revolute" if result.status == skills.SUCCESS else None)
+            self._set_output("joint", self.joint_kind or "")
 
 
 class ReleaseFront(SkillChain):

@@ -61,11 +61,23 @@ class FrontEstimate:
         return None if lo is None or hi is None else hi - lo
 
 
-def find_face(frame: RGBDFrame, rng: np.random.Generator | None = None) -> tuple[PlaneFrame, int] | None:
-    """The counter's face: the vertical plane through most depth blocks at front heights."""
+def find_face(frame: RGBDFrame, rng: np.random.Generator | None = None, near: np.ndarray | None = None,
+              within: float | None = None, exclude: np.ndarray | None = None) -> tuple[PlaneFrame, int] | None:
+    """The counter's face: the vertical plane through most depth blocks at front heights
+    (``near``, ``within``: of the blocks within ``within`` m of the world point ``near``,
+    horizontally; ``exclude``: a mask of the block cloud's points to leave out)."""
+    found = _face_fit(frame, rng, near, within, exclude)
+    return None if found is None else found[:2]
+
+
+def _face_fit(frame, rng, near, within, exclude):
     cloud = block_cloud(frame)
     p = cloud.p_world
     keep = (p[:, 2] > FACE_Z[0]) & (p[:, 2] < FACE_Z[1])
+    if near is not None and within is not None:
+        keep &= np.linalg.norm(p[:, :2] - np.asarray(near, dtype=float)[:2], axis=1) < within
+    if exclude is not None:
+        keep &= ~exclude
     if keep.sum() < 30:
         return None
     pts, z = p[keep], cloud.z[keep]
@@ -76,11 +88,14 @@ def find_face(frame: RGBDFrame, rng: np.random.Generator | None = None) -> tuple
     c, n, inliers = fit
     if inliers.sum() < 30:
         return None
-    return PlaneFrame.from_plane(c, n, frame.T_world_camera[:3, 3]), int(inliers.sum())
+    used = np.zeros(len(p), bool)
+    used[np.nonzero(keep)[0][inliers]] = True
+    return PlaneFrame.from_plane(c, n, frame.T_world_camera[:3, 3]), int(inliers.sum()), used
 
 
-def find_handles(frame: RGBDFrame, face: PlaneFrame) -> list[tuple[np.ndarray, float, float]]:
-    """Horizontal bars standing off ``face``: ``(p_middle_world, length, height_extent)``."""
+def find_handles(frame: RGBDFrame, face: PlaneFrame, min_length: float = 0.06) -> list[tuple[np.ndarray, float, float]]:
+    """Horizontal bars standing off ``face``, ``min_length`` m long or more (and at most 0.35 m):
+    ``(p_middle_world, length, height_extent)``."""
     v, u = np.nonzero(frame.depth > 0)
     pts_cam = frame.intrinsics.backproject(u, v, frame.depth[v, u])
     T = frame.T_world_camera
@@ -102,7 +117,7 @@ def find_handles(frame: RGBDFrame, face: PlaneFrame) -> list[tuple[np.ndarray, f
     for k in range(1, n):
         x, y, w, h, area = stats[k]
         length, tall = w * GRID, h * GRID
-        if not (0.06 <= length <= 0.35 and tall <= 0.05 and area >= 8):
+        if not (min_length <= length <= 0.35 and tall <= 0.05 and area >= 8):
             continue
         inside = labels[rows, cols] == k
         qk = q[inside]
@@ -145,44 +160,93 @@ def _seams(frame: RGBDFrame, face: PlaneFrame, s_mid: float, z_row: float, reach
     return scan(-1), scan(+1)
 
 
-def estimate_front(frame: RGBDFrame, hint_world: np.ndarray | None = None, max_hint_m: float = 0.15
-                   ) -> FrontEstimate | None:
-    """The front whose handle is nearest ``hint_world`` (a rough pointer to the mission's
-    target: within ``max_hint_m``), or nearest the image's centre without one."""
-    found = find_face(frame)
-    if found is None:
-        return None
-    face, support = found
-    handles = find_handles(frame, face)
-    if not handles:
-        return None
-    if hint_world is not None:
-        hint = np.asarray(hint_world, dtype=float)
-        dist = [float(np.linalg.norm(h[0] - hint)) for h in handles]
-        k = int(np.argmin(dist))
-        if dist[k] > max_hint_m:
+def _outline(frame: RGBDFrame, face: PlaneFrame, s_mid: float, z_row: float, reach: float = 0.7,
+             on_face: float = 0.012, gap: float = 0.012) -> tuple:
+    """The edges of a front that stands alone (a box's lid): along the face's row ``z_row``,
+    the last depth pixels on the face's plane (within ``on_face`` m) left and right of
+    ``s_mid`` before a gap of ``gap`` m without any: ``(s_left, s_right)`` (m, plane
+    coordinates; None where the face runs on to the image's border or beyond ``reach``)."""
+    band = 0.012
+    v, u = np.nonzero(frame.depth > 0)
+    pts_cam = frame.intrinsics.backproject(u, v, frame.depth[v, u])
+    T = frame.T_world_camera
+    q = face.to_plane(pts_cam @ T[:3, :3].T + T[:3, 3])
+    row = np.abs(q[:, 1] - z_row) < band
+    seen = q[row, 0]  # every pixel of the row, on the face or not: where the image covers the row
+    on = np.sort(q[row & (np.abs(q[:, 2]) < on_face), 0])
+    if len(on) == 0 or len(seen) == 0:
+        return None, None
+    # The image's own extent along the row: a face running to it has no edge in view.
+    lo_seen, hi_seen = float(seen.min()), float(seen.max())
+
+    def scan(side):
+        run = on[on >= s_mid] if side > 0 else on[on <= s_mid][::-1]
+        if len(run) == 0:
             return None
-    else:
-        T = frame.T_world_camera
-        ahead = [float(np.linalg.norm(np.cross(h[0] - T[:3, 3], T[:3, 2]))) for h in handles]
-        k = int(np.argmin(ahead))
-    p, length, _ = handles[k]
-    kind, hinge, rel = classify_front(frame, face, p)
-    return FrontEstimate(p_handle=p, bar_dir=face.right.copy(), length=length, normal=face.normal.copy(), kind=kind,
-                         p_hinge=hinge, front_s=rel, face_inliers=support)
+        steps = np.abs(np.diff(run))
+        breaks = np.nonzero(steps > gap)[0]
+        edge = float(run[breaks[0]] if len(breaks) else run[-1])
+        if abs(edge - s_mid) > reach or (side > 0 and edge > hi_seen - gap) or (side < 0 and edge < lo_seen + gap):
+            return None
+        return edge
+
+    return scan(-1), scan(+1)
 
 
-def classify_front(frame: RGBDFrame, face: PlaneFrame | None, p_handle: np.ndarray) -> tuple:
+def estimate_front(frame: RGBDFrame, hint_world: np.ndarray | None = None, max_hint_m: float = 0.15,
+                   face_within: float | None = None, min_handle: float = 0.06, edges: str = "seams",
+                   faces: int = 1) -> FrontEstimate | None:
+    """The front whose handle is nearest ``hint_world`` (a rough pointer to the mission's
+    target: within ``max_hint_m``), or nearest the image's centre without one.
+
+    ``face_within``: fit the face to the depth within that many m of the hint only (a small
+    front on its own: a box's lid, not the wall behind it); ``faces``: the planes to try in
+    turn, each fitted to what the ones before left, until one has a handle near the hint;
+    ``min_handle``: the shortest bar (m); ``edges``: how the front's sides are found
+    (:func:`classify_front`)."""
+    hint = None if hint_world is None else np.asarray(hint_world, dtype=float)
+    exclude = None
+    for _ in range(max(1, faces)):
+        found = _face_fit(frame, None, hint if face_within else None, face_within, exclude)
+        if found is None:
+            return None
+        face, support, used = found
+        exclude = used if exclude is None else exclude | used
+        handles = find_handles(frame, face, min_length=min_handle)
+        if not handles:
+            continue
+        if hint is not None:
+            dist = [float(np.linalg.norm(h[0] - hint)) for h in handles]
+            k = int(np.argmin(dist))
+            if dist[k] > max_hint_m:
+                continue
+        else:
+            T = frame.T_world_camera
+            ahead = [float(np.linalg.norm(np.cross(h[0] - T[:3, 3], T[:3, 2]))) for h in handles]
+            k = int(np.argmin(ahead))
+        p, length, _ = handles[k]
+        kind, hinge, rel = classify_front(frame, face, p, edges=edges)
+        return FrontEstimate(p_handle=p, bar_dir=face.right.copy(), length=length, normal=face.normal.copy(),
+                             kind=kind, p_hinge=hinge, front_s=rel, face_inliers=support)
+    return None
+
+
+def classify_front(frame: RGBDFrame, face: PlaneFrame | None, p_handle: np.ndarray, edges: str = "seams",
+                   face_within: float | None = None) -> tuple:
     """``(kind, p_hinge, front_s)`` of the front whose handle's middle is ``p_handle`` (world),
-    from its vertical seams in ``frame`` (``face``: the counter's face, found in ``frame``
-    when None); kind None when a seam is not in view."""
+    from its vertical sides in ``frame`` (``face``: the counter's face, found in ``frame``
+    when None, within ``face_within`` m of the handle where given); kind None when a side
+    is not in view. ``edges="seams"``: the sides are the seams between fronts in a row
+    (colour); ``"outline"``: where the face's depth ends (a front on its own, a box's lid)."""
+    if edges not in ("seams", "outline"):
+        raise ValueError(f"edges must be 'seams' or 'outline', got {edges!r}")
     if face is None:
-        found = find_face(frame)
+        found = find_face(frame, near=p_handle if face_within else None, within=face_within)
         if found is None:
             return None, None, (None, None)
         face = found[0]
     s_mid, z_mid, _ = face.to_plane(np.asarray(p_handle, dtype=float))
-    left, right = _seams(frame, face, float(s_mid), float(z_mid) - 0.03)
+    left, right = (_seams if edges == "seams" else _outline)(frame, face, float(s_mid), float(z_mid) - 0.03)
     rel = (None if left is None else left - s_mid, None if right is None else right - s_mid)
     kind, hinge = None, None
     if left is not None and right is not None:

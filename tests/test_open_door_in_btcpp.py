@@ -149,3 +149,13 @@ def test_btcpp_verifies_instantiates_and_ticks_open_kitchen(model):
     xml, _ = stripped_tree(model, path)
     assert tick_once_in_btcpp(model, xml) == ["NavigateToLook", "DetectFront", "ApproachFront", "Grasp", "OpenFront",
                                               "ReleaseHandle"]
+
+
+def test_btcpp_verifies_instantiates_and_ticks_open_lid(model):
+    path = TREES_DIR / "open_lid.xml"
+    factory = factory_with(model)
+    factory.register_behavior_tree_from_text(path.read_text())
+    assert set(factory.registered_behavior_trees()) == {"OpenLid"}
+    xml, _ = stripped_tree(model, path)
+    assert tick_once_in_btcpp(model, xml) == ["NavigateToLook", "DetectLid", "ApproachLid", "Grasp", "OpenLid",
+                                              "ReleaseHandle"]

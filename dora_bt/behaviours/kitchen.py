@@ -124,6 +124,8 @@ class DetectFront(RobotBehaviour):
         "hint": _HINT,
         "frames": parameter(int, 3, "frames whose depth is averaged"),
         "faces": parameter(int, 1, "vertical planes tried in turn for the one the hinted handle stands off"),
+        "face_within": parameter(float, 0.0, "fit the face to the depth within this many m of the hint only "
+                                             "(0: the whole view)"),
         "min_handle": parameter(float, 0.06, "the shortest handle bar (m)"),
         "edges": parameter(str, "seams", "the front's sides: 'seams' (between fronts in a row, by colour) or "
                                          "'outline' (where its face's depth ends: a front on its own, a box's lid)"),
@@ -137,7 +139,8 @@ class DetectFront(RobotBehaviour):
         self._hint = self.input_or_none("hint")
         self._frames_wanted = int(self.get_input("frames"))
         self._settings = dict(faces=int(self.get_input("faces")), min_handle=float(self.get_input("min_handle")),
-                              edges=str(self.get_input("edges")))
+                              edges=str(self.get_input("edges")),
+                              face_within=float(self.get_input("face_within")) or None)
         if self._settings["edges"] not in ("seams", "outline"):
             raise DoraError(f"DetectFront edges must be 'seams' or 'outline', got {self._settings['edges']!r}")
         self._frames: list = []

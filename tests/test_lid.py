@@ -132,12 +132,12 @@ def test_the_lid_mission_opens_the_lid_and_leaves_the_door_shut():
     assert out["handle_error_m"] < 0.01 and out["hinge_error_m"] < 0.01
 
 
-def test_a_lid_start_off_the_floor_is_one_error_line():
+def test_bad_lid_mission_input_is_one_error_line():
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-m", "dora_bt.cli", "run", "--scene", "door-opening", "--start", "2,-3,0",
+    proc = subprocess.run([sys.executable, "-m", "dora_bt.cli", "run", "--scene", "door-opening", "--start", "2,4,0",
                            "--no-record", "--json"], capture_output=True, text=True, timeout=120)
     lines = [line for line in proc.stderr.splitlines() if line.strip() and "GLFW" not in line and "warnings.warn" not in line]
     assert proc.returncode == 2 and len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
-    assert "inside an obstacle" in lines[0]
+    assert lines[0].startswith("dora-bt: error:") and "lateral" in lines[0], lines[0]

@@ -32,3 +32,11 @@ class TreeError(DoraError):
     def __init__(self, path: object, reason: str):
         self.path, self.reason = path, reason
         super().__init__(f"cannot load tree {path}: {reason}")
+
+
+class StartRefused(DoraError):
+    """A start pose the robot cannot be put at: inside an obstacle, or outside the room."""
+
+    def __init__(self, xy, why: str):
+        self.xy, self.why = (float(xy[0]), float(xy[1])), why
+        super().__init__(f"start ({self.xy[0]:.2f}, {self.xy[1]:.2f}) m {why}")

@@ -26,6 +26,16 @@ def clearance_map(grid: OccupancyGrid) -> np.ndarray:
     return cv2.distanceTransform(free, cv2.DIST_L2, 5) * grid.resolution
 
 
+def enclosed(grid: OccupancyGrid, cell: tuple[int, int]) -> bool:
+    """Whether the free space around the free ``cell`` (4-connected) is walled in: it does not
+    reach the map's edge (a start beyond a room's walls lies in the space around the room)."""
+    free = (~grid.occupied).astype(np.uint8)
+    mask = np.zeros((free.shape[0] + 2, free.shape[1] + 2), np.uint8)
+    cv2.floodFill(free, mask, (int(cell[1]), int(cell[0])), 2, flags=4)
+    region = free == 2
+    return not (region[0].any() or region[-1].any() or region[:, 0].any() or region[:, -1].any())
+
+
 def plan_path(
     grid: OccupancyGrid, start_xy, goal_xy, robot_radius: float, start_radius: float | None = None
 ) -> np.ndarray:

@@ -19,8 +19,8 @@ import numpy as np
 import py_trees
 
 from .bt import SKIPPED
-from .errors import DoraError, InvalidSpec
-from .navigation import clearance_map
+from .errors import DoraError, InvalidSpec, StartRefused
+from .navigation import clearance_map, enclosed
 from .tree import TICK_DT, TREES_DIR, blackboard_value, load_tree, scene_tree, tick_until_done
 
 RECORDINGS_DIR = TREES_DIR.parent / "recordings"
@@ -168,7 +168,10 @@ def make_world(scene: str = "workshop", door=None, start: Start = Start(), seed:
     inside = 0 <= i < clearance.shape[0] and 0 <= j < clearance.shape[1]
     if not inside or clearance[i, j] < world.robot.dims.base_width / 2:
         world.close()
-        raise DoraError(f"start ({pose[0]:.2f}, {pose[1]:.2f}) m puts the base inside an obstacle")
+        raise StartRefused(pose, "puts the base inside an obstacle")
+    if not enclosed(grid, (i, j)):
+        world.close()
+        raise StartRefused(pose, "is outside the room's walls")
     world.reset(base_pose=pose)
     return world
 

@@ -77,6 +77,13 @@ def test_start_inside_an_obstacle(rec):
     assert_clean_error(dora("run", "--start", "5.2,2.4,0", "--record", str(rec)), "obstacle")
 
 
+def test_start_outside_the_room(rec):
+    # 2 m out from the box lid and 3 m to its right is beyond the workshop's east wall: free
+    # floor on the map, but not the room's (the run used to start there and fail).
+    assert_clean_error(dora("run", "--scene", "door-opening", "--start", "2,-3,0", "--record", str(rec)),
+                       "outside the room")
+
+
 def test_bad_flag():
     proc = dora("run", "--no-such-flag")
     assert proc.returncode == 2

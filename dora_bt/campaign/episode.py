@@ -15,12 +15,11 @@ import time
 import traceback
 from dataclasses import dataclass
 
-from ..errors import DoraError
+from ..errors import DoraError, StartRefused
 from .spec import MAX_START_REDRAWS, CampaignSpec, draw_episode
 
 # dora_bt.runner.make_world's message for a start whose footprint overlaps an obstacle (a
 # start drawn into the table, a wall); such a start is drawn again from the episode's stream.
-START_IN_OBSTACLE = "puts the base inside an obstacle"
 
 
 @dataclass(frozen=True)
@@ -77,8 +76,8 @@ def execute_job(job: Job, worker: str) -> dict:
             try:
                 code, outcome = run_argv(argv if job.record is None else recording_argv(argv, job.record))
                 break
-            except DoraError as exc:
-                if START_IN_OBSTACLE not in str(exc) or job.spec is None or redraws >= MAX_START_REDRAWS:
+            except StartRefused:  # inside an obstacle or outside the room: draw the start again
+                if job.spec is None or redraws >= MAX_START_REDRAWS:
                     raise
                 redraws += 1
                 episode = draw_episode(job.spec, job.index, redraws)

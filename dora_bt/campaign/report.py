@@ -364,7 +364,7 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
                s["force_excesses"]),
               ("succeeded_not_opened", "SUCCESS, but the door not opened to 90 deg (the simulator's truth)",
                s["succeeded_not_opened"]),
-              ("start_redraws", "starts drawn again (inside an obstacle)", s["start_redraws"])]
+              ("start_redraws", "starts drawn again (inside an obstacle or outside the room)", s["start_redraws"])]
     body += [f'<tr><th>{_e(label)}</th><td class="n" id="{key}">{_e(value)}</td></tr>' for key, label, value in fields]
     body.append("</table>")
     ok = [r for r in rows if r["status"] == SUCCESS]

@@ -172,6 +172,7 @@ class World:
         self._gripper_act = m.actuator("gripper").id
         self._hand_site = m.site(HAND_SITE).id
         self._ft_site = m.site(FT_SITE).id
+        self._body_boxes = None  # SimRobot.body_boxes: per part, (geom, corners in the geom frame)
         self._base_body = m.body(BASE_BODY).id
         self._cam = m.camera(CAMERA).id
         self._ft_force_adr = m.sensor_adr[m.sensor("ft_force").id]
@@ -659,6 +660,26 @@ class SimRobot:
     def gripper_width(self) -> float:
         return float(2 * self._w.data.qpos[self._w._finger_qpos])
 
+    def body_boxes(self) -> dict[str, np.ndarray]:
+        """The robot's own body as it stands now: per part (``"base"`` and the arm's links that
+        can swing into a leaf, :data:`ARM_COLLISION_LINKS`; not the wrist's last link and the
+        gripper, which hold the handle), the 8 corners (8, 3) of a box bounding its collision
+        geometry, m, world frame (odometry's). What a real robot has from its collision model,
+        its joint encoders and its odometry; nothing of the world around it."""
+        w = self._w
+        d = w.data
+        if w._body_boxes is None:
+            w._body_boxes = _body_box_model(w.model)
+        parts, geoms, corners = w._body_boxes
+        R = d.geom_xmat[geoms].reshape(-1, 3, 3)
+        pts = d.geom_xpos[geoms][:, None, :] + np.einsum("gij,gkj->gki", R, corners)
+        out = {part: pts[i].reshape(-1, 3) for part, i in parts.items()}
+        D = w.injector.odom_to_true() if w.faults else None
+        if D is not None:
+            Dinv = np.linalg.inv(D)
+            out = {k: v @ Dinv[:3, :3].T + Dinv[:3, 3] for k, v in out.items()}
+        return out
+
     def static_map(self) -> OccupancyGrid:
         if self._map is None:
             self._map = _rasterize_static(self._w.model, resolution=0.05)
@@ -694,6 +715,22 @@ class SimRobot:
 
     def stop(self) -> None:
         self._w.hold()
+
+
+def _body_box_model(model: mujoco.MjModel) -> tuple[dict[str, list[int]], np.ndarray, np.ndarray]:
+    """For :meth:`SimRobot.body_boxes`: per part of the robot, the rows of its collision geoms;
+    the geoms (n,); and the 8 corners of each one's bounding box in its own frame (n, 8, 3)."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    bodies = {"base": BASE_BODY, **{name.removesuffix("_link"): f"ur_{name}" for name in ARM_COLLISION_LINKS}}
+    parts, geoms = {}, []
+    for part, body in bodies.items():
+        bid = model.body(body).id
+        mine = [g for g in range(model.ngeom) if model.geom_bodyid[g] == bid and model.geom_contype[g]]
+        parts[part] = list(range(len(geoms), len(geoms) + len(mine)))
+        geoms += mine
+    geoms = np.array(geoms, dtype=int)
+    corners = model.geom_aabb[geoms, None, :3] + signs[None] * model.geom_aabb[geoms, None, 3:]
+    return parts, geoms, corners
 
 
 def _translation(x, y, z) -> np.ndarray:

@@ -197,12 +197,17 @@ PULL_CASES = {
 }
 
 
-def _mission(args: str, capsys) -> dict:
+def _run(args: str, capsys) -> dict:
     """The default mission in a random room, as ``dora-bt run --scene random ARGS --json`` prints it."""
     from dora_bt import cli
 
-    assert cli.main(["run", "--scene", "random", *args.split(), "--no-record", "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
+    cli.main(["run", "--scene", "random", *args.split(), "--no-record", "--json"])
+    return json.loads(capsys.readouterr().out)
+
+
+def _mission(args: str, capsys) -> dict:
+    """:func:`_run`, which must open the door."""
+    out = _run(args, capsys)
     assert out["status"] == "SUCCESS", out["reason"]
     assert out["door_angle_deg"] >= 90.0
     return out
@@ -325,3 +330,55 @@ def test_the_law_opens_from_a_50_percent_hinge_offset_within_the_targets(opens, 
     assert case["peak_force_n"] <= TARGETS["peak_force_n"]
     assert abs(case["median_radial_force_n"] - case["desired_radial_force_n"]) <= TARGETS["median_radial_band_n"]
     assert case["final_hinge_error_m"] < 0.25 * case["initial_hinge_error_m"]
+
+
+# Pulls of the fault campaign (seed 0, 120 episodes) where the leaf swung into the robot: with
+# wheel slip (episode 69) the estimated angle read 5 deg low and the leaf's free edge met the
+# upper arm at 97 deg (132 N); with a box behind the base (path_obstacle, episode 82) the base
+# could not back away and the leaf met it at 45 deg (113 N). The robot keeps its body clear of
+# the leaf as it believes it to stand: done where it is near the goal, a safe stop before it.
+LEAF_MEETS_ROBOT = {
+    "wheel-slip-upper-arm": ("SUCCESS", "", "--seed 1063831799 --start=4.694411903562951,1.725105984888784,"
+        "-1.1327623986496582 --door width=0.8820207110303091 --door height=1.9905458759069143 "
+        "--door thickness=0.05706429085313859 --door mass=32.7268642808192 --door hinge=left --door opens=pull "
+        "--door handle_height=1.1628438922246633 --door handle_length=0.15275761289604378 "
+        "--door damping=40.73457151018482 --door friction=7.591433628161334 --door closer=4.962694801091296 "
+        "--door release_angle=0.21535838778531027 --door lever_stiffness=4.544596036181921 "
+        "--fault wheel_slip:drift=0.024420054008087416,yaw_drift=0.025987160899449385"),
+    "path-obstacle-base": ("FAILURE", "path blocked", "--seed 2383165055 --start=3.624729628685634,"
+        "-0.5568325203485558,-0.0837386591422895 --door width=0.9386021447989699 --door height=2.106109497060312 "
+        "--door thickness=0.03986741242170595 --door mass=16.123695020852033 --door hinge=left --door opens=pull "
+        "--door handle_height=1.1116251461760855 --door handle_length=0.16212989143641016 "
+        "--door damping=36.75456602616399 --door friction=3.361353576825187 --door closer=5.9739875037216645 "
+        "--door release_angle=0.4561425416242473 --door lever_stiffness=1.6987087409242376 "
+        "--fault path_obstacle:at=2.346509920811705,distance=1.5181962967057432"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(LEAF_MEETS_ROBOT))
+def test_a_pulled_leaf_stops_short_of_the_robots_body(case, capsys):
+    status, words, args = LEAF_MEETS_ROBOT[case]
+    out = _run(args, capsys)
+    assert out["status"] == status, out["reason"]
+    assert words in out["reason"]
+    if status == "SUCCESS":
+        assert out["max_door_angle_deg"] >= 90.0
+    assert out["peak_force_n"] <= 88.0
+
+
+def test_leaf_clearance_is_the_gap_between_the_leaf_and_the_nearest_box_seen_from_above():
+    from dora_bt.skills.opening import leaf_clearance
+
+    def box(lo, hi):
+        return np.array([[(lo, hi)[k >> 2 & 1][0], (lo, hi)[k >> 1 & 1][1], (lo, hi)[k & 1][2]] for k in range(8)],
+                        dtype=float)
+
+    boxes = {"base": box((0.0, 0.5, 0.0), (0.4, 0.9, 0.3)), "upper_arm": box((0.9, -0.2, 0.5), (1.0, -0.1, 1.2))}
+    # the leaf from the hinge at the origin along x, 0.8 m: the arm's box 0.1 m beyond its end
+    # (a corner: diagonal), the base's 0.5 m beside it
+    gap, part = leaf_clearance(boxes, np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.8)
+    assert part == "upper_arm" and gap == pytest.approx(math.hypot(0.1, 0.1))
+    gap, part = leaf_clearance(boxes, np.zeros(3), np.array([0.0, 1.0, 0.0]), 0.8)  # turned 90 deg
+    assert part == "base" and gap == pytest.approx(0.0)  # through the base: 0
+    gap, _ = leaf_clearance(boxes, np.zeros(3), np.array([0.0, 1.0, 0.0]), 0.45)
+    assert gap == pytest.approx(0.05)

@@ -49,6 +49,7 @@ class _OpenLaw(ForceLaw):
     """The :class:`dora_bt.world.HandController` run inside the robot's control loop."""
 
     REFLEX_RISE = 25.0  # N over two samples (20 ms): an impact, not the pads' 8-12 N stick-slip
+    BACKSET = 0.08  # m, at most, a lever's spindle to the leaf's free edge (60-70 mm on most doors)
 
     def __init__(self, skill: "AdaptiveOpen", robot: Robot, T_start: np.ndarray, grasp_width: float):
         cfg = skill.config
@@ -80,6 +81,20 @@ class _OpenLaw(ForceLaw):
         self.radius0 = float(np.linalg.norm((T_start[:3, 3] - tg.p_hinge_world)[:2]))
         self.travel = 0.0
         self._p_prev = T_start[:3, 3].copy()
+        # A pulled leaf swings towards the robot (a pushed one away from it): the robot keeps its
+        # own body (base and arm links) clear of the leaf as it believes it to stand. The leaf's
+        # face through the hinge; the handle's axis stands ``standoff`` m in front of it.
+        self.guard = tg.opens == "pull" and skill.clearance_stop > 0 and hasattr(robot, "body_boxes")
+        closed = tg.closed()
+        rel = (closed.p_handle_world - closed.p_hinge_world)[:2]
+        n_robot = closed.n_robot_world[:2]
+        self._standoff = max(0.0, float(rel @ n_robot))
+        latch = closed.latch_dir_world[:2]
+        self._face_side = 1.0 if float(-latch[1] * n_robot[0] + latch[0] * n_robot[1]) >= 0 else -1.0
+        self._leaf_length = float(np.linalg.norm((tg.spindle_world - tg.p_hinge_world)[:2])) + self.BACKSET
+        self.clearance = math.inf  # m, the body's nearest part to the leaf (clearance_part)
+        self.clearance_part = ""
+        self._clear_since: float | None = None
 
     def _stop(self, T_world_hand: np.ndarray, kind: str | None, message: str | None, t: float) -> None:
         # Hold where the hand *is*: the stiff arm would otherwise keep pressing.
@@ -178,10 +193,21 @@ class _OpenLaw(ForceLaw):
             # come close kick the base away (152 N in a step, on a wide door at 81 deg).
             self._following = True
             self.events.append("load gone: the base follows the hand (arm-only IK)")
-        self.p_cmd = self.p_cmd + (out.v_ref * scale + self._yield(force, dt)) * dt
+        room = self._room(t, T_world_hand, out) if self.guard else 1.0
+        if self.T_hold is not None:
+            return self.T_hold, whole_body
+        self.p_cmd = self.p_cmd + (out.v_ref * scale * room + self._yield(force, dt)) * dt
         T = np.eye(4)
         T[:3, :3] = _rotation(Z_WORLD, out.hand_yaw_world) @ self.R0
         T[:3, 3] = self.p_cmd
+        if self.guard and room == 0.0 and out.door_angle_est >= self.skill.target_angle - self.skill.near_done:
+            # Open as far as the robot takes it: held as a door that reached its goal is (the
+            # pose commanded, not the hand's, which lags it by a few mm: a jump to the hand
+            # loaded the grasp with 80 N while the base came to rest).
+            self.events.append(f"{self._clear_text(out)}: open as far as the robot takes it")
+            self.reached, self.t_reached = True, t
+            self._stop(T, None, None, t)
+            return T, whole_body
         tr = self.skill.trace
         tr.t.append(t)
         tr.p_hand.append(T_world_hand[:3, 3].copy())
@@ -208,6 +234,48 @@ class _OpenLaw(ForceLaw):
         elif self._following:
             self.robot.command_base(0.0, 0.0)
         return T, whole_body
+
+    def _room(self, t: float, T_world_hand: np.ndarray, out: ControlOutput) -> float:
+        """The speed scale (0-1) the leaf leaves the robot's body: 1 beyond ``clearance_slow`` m,
+        down to 0.2 towards ``clearance_stop``, 0 there. Stopped there, the door is open as far
+        as the robot takes it within ``near_done`` of the goal; short of that, the stop lasts until
+        the leaf is ``clearance_slow`` away again, and after ``stall_s`` it is a fault.
+
+        The leaf as the robot believes it to stand: its face from the hinge estimate, turned so
+        that the hand stands ``standoff`` in front of it, out to the spindle and a backset
+        beyond. Where the hand is, the leaf is; the estimate's errors grow towards the hinge
+        (a hinge estimate 3 deg off moves the free edge 1 cm)."""
+        sk = self.skill
+        d = (T_world_hand[:3, 3] - out.p_hinge_est)[:2]
+        r2 = float(d @ d)
+        a = math.sqrt(max(r2 - self._standoff ** 2, 1e-6))
+        b = self._standoff * self._face_side
+        u = (a * d - b * np.array([-d[1], d[0]])) / max(r2, 1e-9)
+        boxes = {k: v for k, v in self.robot.body_boxes().items() if k in sk.clearance_parts}
+        self.clearance, self.clearance_part = leaf_clearance(boxes, out.p_hinge_est, u, max(self._leaf_length, a))
+        # Down to a fifth of the speed, not to nothing: a scale that fades to 0 leaves the hand
+        # creeping for ever just short of the stop, the hinge estimate wandering with it.
+        room = min(1.0, max(0.2, (self.clearance - sk.clearance_stop) / (sk.clearance_slow - sk.clearance_stop)))
+        if self._clear_since is not None and self.clearance > sk.clearance_slow:
+            self._clear_since = None  # room again (the base moved off): the opening goes on
+        if self._clear_since is None and self.clearance > sk.clearance_stop:
+            return room
+        if out.door_angle_est >= sk.target_angle - sk.near_done:
+            return 0.0  # done: update holds the pose commanded
+        # Stopped until the leaf is clearance_slow away again (no chatter about the stop).
+        if self._clear_since is None:
+            self._clear_since = (t, self.robot.odometry().xy.copy())
+            self.events.append(f"{self._clear_text(out)}: the hand stops, the leaf would meet it")
+        elif t - self._clear_since[0] >= sk.stall_s:
+            moved = float(np.linalg.norm(self.robot.odometry().xy - self._clear_since[1]))
+            why = ("the base did not move (its path blocked)" if moved < 0.02
+                   else f"the base moved {moved * 100:.0f} cm and made no room")
+            self._stop(T_world_hand, "clearance", f"{self._clear_text(out)} for {sk.stall_s:.0f} s: {why}", t)
+        return 0.0
+
+    def _clear_text(self, out: ControlOutput) -> str:
+        return (f"the leaf {self.clearance * 100:.1f} cm from the robot's {self.clearance_part.replace('_', ' ')} "
+                f"at {math.degrees(out.door_angle_est):.0f} deg (estimated)")
 
     def _follow(self, T_world_hand: np.ndarray) -> None:
         """Base servo (no sideways motion) that keeps the hand between ``reach`` m
@@ -244,6 +312,47 @@ def follow_base(robot: Robot, p_hand_world: np.ndarray, reach: tuple[float, floa
     robot.command_base(max(-speed, min(speed, v)), max(-turn_rate, min(turn_rate, w)))
 
 
+# The 12 edges of a box whose corner k has the signs of the bits of k (SimRobot.body_boxes).
+_BOX_EDGES = np.array([(k, k | b) for b in (1, 2, 4) for k in range(8) if not k & b])
+
+
+def _segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
+    """Distances (n,) in the plane between the segment a0-a1 (2,) and the segments b0-b1 (n, 2)
+    (0 where they cross)."""
+    def point_segment(p, s0, s1):
+        d = s1 - s0
+        t = np.clip(np.sum((p - s0) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-12), 0.0, 1.0)
+        return np.linalg.norm(p - (s0 + t[..., None] * d), axis=-1)
+
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    da, db = a1 - a0, b1 - b0
+    crossing = (np.sign(cross(da, b0 - a0)) != np.sign(cross(da, b1 - a0))) & \
+               (np.sign(cross(db, a0 - b0)) != np.sign(cross(db, a1 - b0)))
+    dist = np.minimum.reduce([point_segment(a0, b0, b1), point_segment(a1, b0, b1),
+                              point_segment(b0, a0, a1), point_segment(b1, a0, a1)])
+    return np.where(crossing, 0.0, dist)
+
+
+def leaf_clearance(boxes: dict[str, np.ndarray], p_hinge: np.ndarray, u_leaf: np.ndarray,
+                   length: float) -> tuple[float, str]:
+    """(m, part): how far the robot's body (:meth:`dora_bt.world.SimRobot.body_boxes`: corners of
+    boxes, per part) stands from a leaf seen from above, the segment from ``p_hinge`` along the
+    unit ``u_leaf`` (x-y) for ``length`` m, and the nearest part. Heights are left out: a leaf
+    reaches from the floor to above the robot."""
+    a0 = np.asarray(p_hinge, dtype=float)[:2]
+    a1 = a0 + length * np.asarray(u_leaf, dtype=float)[:2]
+    best = (math.inf, "")
+    for part, corners in boxes.items():
+        c = np.asarray(corners, dtype=float)[:, :2].reshape(-1, 8, 2)
+        e = c[:, _BOX_EDGES]  # (boxes, 12, 2 ends, 2)
+        dist = float(np.min(_segment_distances(a0, a1, e[..., 0, :].reshape(-1, 2), e[..., 1, :].reshape(-1, 2))))
+        if dist < best[0]:
+            best = (dist, part)
+    return best
+
+
 class AdaptiveOpen(LawSkill):
     """Open the door along the adaptive arc (thesis eq. 3-11, :mod:`dora_bt.control`).
 
@@ -276,6 +385,16 @@ class AdaptiveOpen(LawSkill):
     Success when the door angle estimated by the law (the hand's sweep about the
     current hinge estimate) reaches ``target_angle + angle_margin`` (rad; 90 + 5 deg:
     with a 30 % hinge offset the estimate still reads 2-4 deg high at 90 deg).
+    A pulled leaf swings towards the robot: the robot keeps its own body (base, shoulder, upper
+    arm, forearm: ``clearance_parts`` of ``robot.body_boxes()``) clear of the leaf as it believes
+    it to stand (from the hinge estimate through the hand, :meth:`_OpenLaw._room`). The hand
+    slows from ``clearance_slow`` m and stops at ``clearance_stop``: within ``near_done`` of the
+    goal the door is open as far as the robot takes it (SUCCESS), short of it a stop that lasts
+    ``stall_s`` is a fault (``"clearance"``: a base that cannot back away). An estimate that
+    reads low (wheel slip, a door ajar taken for closed) otherwise swung the free edge into the
+    upper arm at 97-102 deg (113-152 N in one sample, faster than any reflex); normal pulls end
+    with the upper arm 1-14 cm from the leaf. ``clearance_stop = 0`` turns it off.
+
     The force limit holds. The wrist's force is conditioned first
     (:class:`dora_bt.control.WrenchConditioner`: tared in the sensor frame, single-sample
     spikes rejected, a bias step tared away, a silent sensor noticed). The hand's speed
@@ -308,7 +427,7 @@ class AdaptiveOpen(LawSkill):
     Logging attributes: ``last_output`` (the last :class:`ControlOutput`), ``trace``
     (:class:`OpenTrace`, per control tick), ``door_angle_est`` (rad), ``fault_kind``
     (``None``, ``"force_limit"``, ``"lost_grasp"``, ``"ft_silent"``, ``"stuck"``, ``"blocked"``,
-    ``"control"``, ``"estimate"``, ``"timeout"``), ``fault_time`` and ``t_pull_start`` (s,
+    ``"control"``, ``"estimate"``, ``"clearance"``, ``"timeout"``), ``fault_time`` and ``t_pull_start`` (s,
     robot time), ``peak_force_n`` (the largest conditioned |F| of any control tick, the
     hold after a fault included) and ``events`` (what the force conditioning noticed).
     """
@@ -322,9 +441,15 @@ class AdaptiveOpen(LawSkill):
                  bearing_max: float = math.radians(40.0),
                  base_gain: float = 1.0, base_speed: float = 0.3, base_turn_rate: float = 0.2,
                  lost_width: float = 0.006, angle_margin: float = math.radians(5.0),
-                 min_travel_frac: float = 0.6, stall_s: float = 3.0):
+                 min_travel_frac: float = 0.6, stall_s: float = 3.0, clearance_stop: float = 0.03,
+                 clearance_slow: float = 0.08, near_done: float = math.radians(10.0),
+                 clearance_parts: tuple[str, ...] = ("base", "shoulder", "upper_arm", "forearm")):
         super().__init__()
         self.stall_s = float(stall_s)
+        if clearance_stop > 0 and not clearance_slow > clearance_stop:
+            raise InvalidSpec("AdaptiveOpen", "clearance_slow", clearance_slow, f"> clearance_stop={clearance_stop} m")
+        self.clearance_stop, self.clearance_slow, self.near_done = clearance_stop, clearance_slow, near_done
+        self.clearance_parts = tuple(clearance_parts)
         self.lost_width, self.angle_margin, self.min_travel_frac = lost_width, angle_margin, min_travel_frac
         if base not in ("auto", "follow", "whole_body", "fixed"):
             raise InvalidSpec("AdaptiveOpen", "base", base, "'auto', 'follow', 'whole_body' or 'fixed'")
@@ -390,6 +515,7 @@ class AdaptiveOpen(LawSkill):
 
     # How each fault kind reads in a reason (the kinds whose message says it all have none).
     FAULT_WORDS = {"force_limit": "force limit", "lost_grasp": "grasp lost", "control": "hinge estimate lost",
+                   "clearance": "no room",
                    "estimate": "door angle estimate unreliable", "timeout": "timed out"}
 
     @property

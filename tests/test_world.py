@@ -1,11 +1,14 @@
 """The simulated world on real physics: scenes, arm, IK, base, camera, F/T, latch."""
 
+import math
+
 import numpy as np
 import pytest
 
 from dora_bt.errors import DoraError, InvalidSpec, UnknownName
 from dora_bt.navigation import PathFollower, plan_path
 from dora_bt.world import SCENES, DoorSpec, SensorNoise, World, build_scene
+from dora_bt.world.robot import BASE_LENGTH, BASE_WIDTH
 
 
 @pytest.fixture(scope="module")
@@ -371,3 +374,24 @@ def test_depth_noise_is_its_numpy_formula():
         np.testing.assert_array_equal(_noisy_depth(depth, w.noise, np.random.default_rng(1)),
                                       reference(depth, w.noise, np.random.default_rng(1)))
     w.close()
+
+
+def test_body_boxes_bound_the_robot_where_its_odometry_and_joints_put_it(dora_world):
+    world = dora_world("workshop", faults=["wheel_slip:drift=0.3,yaw_drift=0.3"])
+    robot = world.robot
+    robot.command_base(0.3, 0.2)
+    robot.step(2.0)
+    robot.stop()
+    robot.step(0.5)
+    boxes = robot.body_boxes()
+    assert set(boxes) == {"base", "shoulder", "upper_arm", "forearm", "wrist_1", "wrist_2"}
+    odo = robot.odometry()
+    # the base's box in its own frame (the odometry's, drifted away from the simulator's)
+    c, s = math.cos(odo.yaw), math.sin(odo.yaw)
+    local = (boxes["base"][:, :2] - odo.xy) @ np.array([[c, -s], [s, c]])
+    np.testing.assert_allclose(np.abs(local).max(axis=0), [BASE_LENGTH / 2, BASE_WIDTH / 2], atol=0.01)
+    # the hand (the wrist's last link, not among them) is beyond the wrist's boxes
+    T = robot.hand_pose()
+    wrist = boxes["wrist_2"]
+    assert np.linalg.norm(wrist.mean(axis=0) - T[:3, 3]) < 0.3
+    assert not np.allclose(world.truth.base_pose()[:2], odo.xy, atol=0.02)  # the frames did drift apart

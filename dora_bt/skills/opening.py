@@ -50,6 +50,8 @@ class _OpenLaw(ForceLaw):
 
     REFLEX_RISE = 25.0  # N over two samples (20 ms): an impact, not the pads' 8-12 N stick-slip
     BACKSET = 0.08  # m, at most, a lever's spindle to the leaf's free edge (60-70 mm on most doors)
+    INNER = 0.3  # m, how far inside the hand the leaf is guarded (see _room)
+    EDGE_AGREE = 0.05  # m, see __init__
 
     def __init__(self, skill: "AdaptiveOpen", robot: Robot, T_start: np.ndarray, grasp_width: float):
         cfg = skill.config
@@ -91,7 +93,15 @@ class _OpenLaw(ForceLaw):
         self._standoff = max(0.0, float(rel @ n_robot))
         latch = closed.latch_dir_world[:2]
         self._face_side = 1.0 if float(-latch[1] * n_robot[0] + latch[0] * n_robot[1]) >= 0 else -1.0
-        self._leaf_length = float(np.linalg.norm((tg.spindle_world - tg.p_hinge_world)[:2])) + self.BACKSET
+        # The free edge beyond the hand: the spindle, a backset beyond it (the lever, seen close up,
+        # not the hinge estimate, which may be far off at the start).
+        # The free edge, twice: a backset beyond the spindle from the hinge perception measured
+        # (the leaf's width), and beyond the hand by the lever (seen close up). Both hold where
+        # they agree to EDGE_AGREE; beyond that the lever's bounds it (a hinge estimate 50 %
+        # off at the start put the free edge 0.5 m past the true one, through the base).
+        spindle = float((tg.spindle_world - tg.p_handle_world)[:2] @ tg.latch_dir_world[:2])
+        self._beyond = max(0.0, spindle) + self.BACKSET
+        self._width = float(np.linalg.norm((tg.spindle_world - tg.p_hinge_world)[:2])) + self.BACKSET
         self.clearance = math.inf  # m, the body's nearest part to the leaf (clearance_part)
         self.clearance_part = ""
         self._clear_since: float | None = None
@@ -242,9 +252,10 @@ class _OpenLaw(ForceLaw):
         the leaf is ``clearance_slow`` away again, and after ``stall_s`` it is a fault.
 
         The leaf as the robot believes it to stand: its face from the hinge estimate, turned so
-        that the hand stands ``standoff`` in front of it, out to the spindle and a backset
-        beyond. Where the hand is, the leaf is; the estimate's errors grow towards the hinge
-        (a hinge estimate 3 deg off moves the free edge 1 cm)."""
+        that the hand stands ``standoff`` in front of it, from ``INNER`` m inside the hand out to
+        the spindle and a backset beyond. Where the hand is, the leaf is; the
+        estimate's errors grow towards the hinge (a hinge estimate 3 deg off moves the free edge
+        1 cm). The leaf met the robot with its free edge in each campaign case (upper arm, base)."""
         sk = self.skill
         d = (T_world_hand[:3, 3] - out.p_hinge_est)[:2]
         r2 = float(d @ d)
@@ -252,7 +263,13 @@ class _OpenLaw(ForceLaw):
         b = self._standoff * self._face_side
         u = (a * d - b * np.array([-d[1], d[0]])) / max(r2, 1e-9)
         boxes = {k: v for k, v in self.robot.body_boxes().items() if k in sk.clearance_parts}
-        self.clearance, self.clearance_part = leaf_clearance(boxes, out.p_hinge_est, u, max(self._leaf_length, a))
+        # The leaf's outer part only, from INNER m inside the hand to the free edge: the part that
+        # sweeps the widest arc towards the robot, and where the estimate holds. Nearer the hinge
+        # it does not: with the hinge estimate 50 % off, the whole leaf read 0 cm from the base.
+        inner = max(0.0, a - self.INNER)
+        p_inner = out.p_hinge_est[:2] + inner * u
+        edge = min(max(self._width, a + self._beyond - self.EDGE_AGREE), a + self._beyond + self.EDGE_AGREE)
+        self.clearance, self.clearance_part = leaf_clearance(boxes, p_inner, u, edge - inner)
         # Down to a fifth of the speed, not to nothing: a scale that fades to 0 leaves the hand
         # creeping for ever just short of the stop, the hinge estimate wandering with it.
         room = min(1.0, max(0.2, (self.clearance - sk.clearance_stop) / (sk.clearance_slow - sk.clearance_stop)))

@@ -52,6 +52,10 @@ class _OpenLaw(ForceLaw):
     BACKSET = 0.08  # m, at most, a lever's spindle to the leaf's free edge (60-70 mm on most doors)
     INNER = 0.3  # m, how far inside the hand the leaf is guarded (see _room)
     EDGE_AGREE = 0.05  # m, see __init__
+    # m/s: the fastest the leaf and the robot's body close on each other (hand 0.1, base 0.3,
+    # the leaf's free edge 0.3, an arm link swung by the IK 0.4, all at once, and a hinge
+    # estimate that moves the believed leaf: generous)
+    CLOSING_SPEED = 1.5
 
     def __init__(self, skill: "AdaptiveOpen", robot: Robot, T_start: np.ndarray, grasp_width: float):
         cfg = skill.config
@@ -108,6 +112,7 @@ class _OpenLaw(ForceLaw):
         self.clearance = math.inf  # m, the body's nearest part to the leaf (clearance_part)
         self.clearance_part = ""
         self._clear_since: float | None = None
+        self._recheck_at = -math.inf  # s: the next time _room measures the clearance
 
     def _stop(self, T_world_hand: np.ndarray, kind: str | None, message: str | None, t: float) -> None:
         # Hold where the hand *is*: the stiff arm would otherwise keep pressing.
@@ -260,6 +265,8 @@ class _OpenLaw(ForceLaw):
         estimate's errors grow towards the hinge (a hinge estimate 3 deg off moves the free edge
         1 cm). The leaf met the robot with its free edge in each campaign case (upper arm, base)."""
         sk = self.skill
+        if t < self._recheck_at:
+            return 1.0  # the leaf cannot have come within clearance_slow yet (see below)
         d = (T_world_hand[:3, 3] - out.p_hinge_est)[:2]
         r2 = float(d @ d)
         a = math.sqrt(max(r2 - self._standoff ** 2, 1e-6))
@@ -278,6 +285,11 @@ class _OpenLaw(ForceLaw):
         room = min(1.0, max(0.2, (self.clearance - sk.clearance_stop) / (sk.clearance_slow - sk.clearance_stop)))
         if self._clear_since is not None and self.clearance > sk.clearance_slow:
             self._clear_since = None  # room again (the base moved off): the opening goes on
+        if self._clear_since is None and self.clearance > sk.clearance_slow:
+            # Far from the leaf, look again only when it could be near: leaf and body close on
+            # each other at most CLOSING_SPEED (the check costs 0.4 ms; every control tick, it
+            # took more of the mission's wall time than physics and IK together).
+            self._recheck_at = t + (self.clearance - sk.clearance_slow) / self.CLOSING_SPEED
         if self._clear_since is None and self.clearance > sk.clearance_stop:
             return room
         if out.door_angle_est >= sk.target_angle - sk.near_done:
@@ -361,16 +373,18 @@ def leaf_clearance(boxes: dict[str, np.ndarray], p_hinge: np.ndarray, u_leaf: np
     boxes, per part) stands from a leaf seen from above, the segment from ``p_hinge`` along the
     unit ``u_leaf`` (x-y) for ``length`` m, and the nearest part. Heights are left out: a leaf
     reaches from the floor to above the robot."""
+    if not boxes:
+        return math.inf, ""
     a0 = np.asarray(p_hinge, dtype=float)[:2]
     a1 = a0 + length * np.asarray(u_leaf, dtype=float)[:2]
-    best = (math.inf, "")
-    for part, corners in boxes.items():
-        c = np.asarray(corners, dtype=float)[:, :2].reshape(-1, 8, 2)
-        e = c[:, _BOX_EDGES]  # (boxes, 12, 2 ends, 2)
-        dist = float(np.min(_segment_distances(a0, a1, e[..., 0, :].reshape(-1, 2), e[..., 1, :].reshape(-1, 2))))
-        if dist < best[0]:
-            best = (dist, part)
-    return best
+    # Every part's boxes at once (one numpy pass over all edges: per part, 2 ms a control tick).
+    names = list(boxes)
+    corners = [np.asarray(boxes[k], dtype=float)[:, :2].reshape(-1, 8, 2) for k in names]
+    owner = np.repeat(np.arange(len(names)), [len(c) * len(_BOX_EDGES) for c in corners])
+    e = np.concatenate(corners)[:, _BOX_EDGES]  # (boxes, 12, 2 ends, 2)
+    dist = _segment_distances(a0, a1, e[..., 0, :].reshape(-1, 2), e[..., 1, :].reshape(-1, 2))
+    i = int(np.argmin(dist))
+    return float(dist[i]), names[owner[i]]
 
 
 class AdaptiveOpen(LawSkill):

@@ -129,8 +129,6 @@ def run_mission(
     root = load_tree(tree_path, nodes=nodes)
     lid = opens_lid(scene, root)
     for problem in root.warnings if warn is not None else ():
-        if (scene == "kitchen" or lid) and "{target_hint} is read here but no node writes it" in str(problem):
-            continue  # the kitchen's (the lid's) mission's instruction: execute() writes it
         warn(str(problem))
     publisher = None
     if groot is not None:

@@ -289,6 +289,16 @@ def test_check_warns_about_a_key_no_node_writes(tmp_path):
     assert all("error" not in p for p in problems)
 
 
+def test_check_takes_the_main_trees_model_ports_for_what_the_application_sets(tmp_path):
+    # A key the application writes on the root blackboard before the first tick is declared as the
+    # main tree's port in <TreeNodesModel>, as Groot2 writes a tree's interface.
+    model = '<TreeNodesModel><SubTree ID="Main"><input_port name="totl"/></SubTree></TreeNodesModel>\n'
+    problems = problems_of(tree_xml('<Sequence>\n<Count total="{totl}"/>\n<Script code="y := x + 1"/></Sequence>',
+                                    model), tmp_path)
+    assert not any("{totl}" in p for p in problems), problems
+    assert any(":5: warning: {x} is read here but no node writes it" in p for p in problems), problems
+
+
 def test_load_raises_the_first_error_as_one_line(tmp_path):
     path = tmp_path / "t.xml"
     path.write_text(tree_xml("<Sequence>\n<Nope/>\n</Sequence>"))

@@ -21,4 +21,10 @@
       </Sequence>
     </Timeout>
   </BehaviorTree>
+  <!-- The mission's instruction, set by the application (dora-bt run) before the first tick. -->
+  <TreeNodesModel>
+    <SubTree ID="OpenKitchenFront">
+      <input_port name="target_hint">a rough point on the target front's handle (world, m): which one to open</input_port>
+    </SubTree>
+  </TreeNodesModel>
 </root>

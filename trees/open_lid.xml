@@ -25,4 +25,10 @@
       </Sequence>
     </Timeout>
   </BehaviorTree>
+  <!-- The mission's instruction, set by the application (dora-bt run) before the first tick. -->
+  <TreeNodesModel>
+    <SubTree ID="OpenLid">
+      <input_port name="target_hint">a rough point on the lid's handle (world, m): which one to open</input_port>
+    </SubTree>
+  </TreeNodesModel>
 </root>

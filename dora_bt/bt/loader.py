@@ -532,6 +532,9 @@ def build(tree: str | Path, nodes: Mapping[str, type] | None = None, *, registry
     root = None
     if main is not None:
         top = loader.build_tree(main, Scope("/"), "", ())
+        # The main tree's ports in <TreeNodesModel> are its interface: what the application
+        # sets on the root blackboard before the first tick (BehaviorTree.CPP's rootBlackboard).
+        loader.writes.update("/" + port for port in loader.subtree_models.get(main, {}))
         loader.unwritten_keys()
         if top is not None and not loader.failed:
             _unique_paths(top)

@@ -153,6 +153,8 @@ def test_wilson_interval_and_reason_normalisation():
     assert not as_expected(locked, {"status": "SUCCESS", "reason": "tree succeeded"})
     either = "SUCCESS (the opening resumes) or FAILURE: force limit (a safe stop)"
     assert as_expected(either, {"status": "SUCCESS", "reason": ""})
+    # a tree that succeeded with the door short of 90 deg by the truth recovered nothing
+    assert not as_expected(either, {"status": "SUCCESS", "reason": "tree succeeded, but ...", "door_opened": 0})
     assert as_expected(either, {"status": "FAILURE", "reason": "AdaptiveOpen: force limit: |F|=81 N"})
     assert not as_expected(either, {"status": "TIME_LIMIT", "reason": "time limit"})
     from dora_bt.world.faults import WheelSlip

@@ -53,13 +53,14 @@ def fault_params(text: str) -> dict[str, float]:
 
 
 def as_expected(expected: str, row: dict) -> bool:
-    """Whether an episode ended as its fault's ``expected`` text says: "SUCCESS (...)", "FAILURE:
+    """Whether an episode ended as its fault's ``expected`` text says: "SUCCESS (...)" (with the
+    target opened by the truth), "FAILURE:
     what the robot perceived", or alternatives joined by " or " (a FAILURE counts when its reason
     contains the words after "FAILURE:", parentheses left out)."""
     for option in expected.split(" or "):
         option = re.sub(r"\(.*?\)", "", option).strip()
-        if option.startswith(SUCCESS) and row["status"] == SUCCESS:
-            return True
+        if option.startswith(SUCCESS) and row["status"] == SUCCESS and opened(row) is not False:
+            return True  # a SUCCESS whose target did not open by the truth is no recovery
         if option.startswith("FAILURE") and row["status"] == "FAILURE":
             words = option.partition(":")[2].strip().lower()
             if words and words in (row["reason"] or "").lower():
@@ -85,7 +86,7 @@ def opened(row: dict) -> bool | None:
             outcome = None
     if isinstance(outcome, dict) and outcome.get("opened") is not None:
         return bool(outcome["opened"])
-    return None if row["door_opened"] is None else bool(row["door_opened"])
+    return None if row.get("door_opened") is None else bool(row["door_opened"])
 
 
 def summarize(rows: list[dict], spec, sessions: list[dict], backend: str, workers: int, results: Path,

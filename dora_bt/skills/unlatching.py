@@ -186,6 +186,7 @@ class _UnlatchLaw(ForceLaw):
         self.gave = False
         self.at_stop = False
         self._stiff: str | None = None  # the "lever too stiff" failure, if the test finds no give
+        self._ease_to: float | None = None  # rad: the lever angle an ease-off from the stop goes back to
         self._press: list[tuple[float, float]] = []  # (theta, |F|) of the press, from the start
         self._comply = np.zeros(3)  # m, the set-point's way along the bar (_follow_the_bar)
         self._p_test0: np.ndarray | None = None
@@ -251,6 +252,12 @@ class _UnlatchLaw(ForceLaw):
         if not grip.ok:
             self._fail("lost_grasp", f"grasp lost: {grip.message}, the bar slipped out of the fingers")
             return self.T_goal, False
+        if self.phase == "retare" and self._ease_to is not None:
+            self.theta = max(self._ease_to, self.theta - sk.rate * dt)
+            self.T_goal = self._pose(self.theta)
+            if self.theta <= self._ease_to:
+                self._ease_to = None
+            self._t_phase = t  # the settling counts from the eased pose
         if self.phase == "retare" and t - self._t_phase < self.SETTLE_S:
             self.force_test = WrenchConditioner(tare_samples=round(self.TARE_S * 100))
             return self.T_goal, False
@@ -351,9 +358,10 @@ class _UnlatchLaw(ForceLaw):
         else:
             self.events.append(f"lever at its stop at about {math.degrees(self.theta):.0f} deg")
         self.at_stop = True
-        self.theta = max(0.0, self.theta - 0.05)  # ease off the stop before testing
-        self.target_theta = self.theta
-        self.T_goal = self._pose(self.theta)
+        # Ease off the stop before testing, at the press's rate during the retare's settling: a
+        # set-point stepped 3 deg back at once jerked the arm (75 -> 90 N for a tick, locked doors).
+        self._ease_to = max(0.0, self.theta - 0.05)
+        self.target_theta = self._ease_to
         self._over = 0
         self._enter("retare", t)
         return self.T_goal, False

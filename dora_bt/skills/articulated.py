@@ -23,7 +23,7 @@ from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
 from .grasping import Release, _let_go_text
 from .opening import follow_base
-from .skill import FAILURE, GRIPPER_OPEN, RUNNING, SUCCESS, ForceLaw, LawSkill, MoveHand, Skill, SkillResult
+from .skill import FAILURE, GRIPPER_OPEN, RUNNING, SUCCESS, ForceLaw, LawSkill, SkillResult
 from .target import Z_WORLD, _rotation, _unit
 
 FRONT_KINDS = ("drawer", "cabinet_door")
@@ -454,43 +454,14 @@ def look_pose(T_world_hand: np.ndarray, T_world_camera: np.ndarray, p_look_world
     return T_cam @ np.linalg.inv(T_hand_camera)
 
 
-class ReleaseFront(Skill):
-    """Open the fingers, then back the hand off ``backoff`` m along its own -z, the whole
-    body moving (the base may back away too). At a cabinet door opened to 90 deg the arm is
-    near its wrist's singularity, where the arm alone (:class:`dora_bt.skills.Release`)
-    moved the hand 1-2 cm of 6 in 6 s on 3 of 15 doors. Success once the hand is within
+class ReleaseFront(Release):
+    """:class:`dora_bt.skills.Release` with the whole body moving (the base may back away too).
+    At a cabinet door opened to 90 deg the arm is near its wrist's singularity, where the arm
+    alone moved the hand 1-2 cm of 6 in 6 s on 3 of 15 doors. Success once the hand is within
     1 cm of the goal, or (after 2 s) ``clear`` m off the bar, the fingers open round it."""
 
     name = "release_front"
 
     def __init__(self, backoff: float = 0.1, clear: float = 0.04, open_width: float = GRIPPER_OPEN,
                  timeout: float = 8.0):
-        super().__init__()
-        self.backoff, self.clear, self.open_width, self.timeout = backoff, clear, open_width, timeout
-        self._move: MoveHand | None = None
-
-    def _start(self, robot: Robot) -> None:
-        robot.run_hand_controller(None)
-        robot.stop()
-        robot.command_gripper(self.open_width)
-        self._width0 = robot.gripper_width()
-        self._move = None
-
-    def _poll(self, robot: Robot) -> SkillResult:
-        if self._move is None:
-            w = robot.gripper_width()
-            if w < min(self._width0 + 0.03, self.open_width - 0.01) and robot.time - self.t_start < 1.5:
-                return SkillResult(RUNNING, f"release_front: opening, width {w * 1e3:.0f} mm")
-            T = robot.hand_pose()
-            self._p_open = T[:3, 3].copy()
-            T[:3, 3] = T[:3, 3] - T[:3, 2] * self.backoff
-            self._move = MoveHand(T, whole_body=True, tol_m=0.01, tol_rad=0.05, settle_s=0.0, timeout=self.timeout)
-            self._move.start(robot)
-        r = self._move.poll(robot)
-        moved = float(np.linalg.norm(robot.hand_pose()[:3, 3] - self._p_open))
-        if r.status == SUCCESS or (robot.time - self._move.t_start > 2.0 and moved >= self.clear):
-            robot.stop()
-            return SkillResult(SUCCESS, f"release_front: backed off {moved * 1e3:.0f} mm")
-        if r.status == FAILURE:
-            return SkillResult(FAILURE, f"release_front: backed off only {moved * 1e3:.0f} mm ({r.message})")
-        return SkillResult(RUNNING, f"release_front: backing off, {moved * 1e3:.0f} mm")
+        super().__init__(backoff, open_width, timeout, whole_body=True, clear=clear)

@@ -95,9 +95,12 @@ class Release(Skill):
 
     name = "release"
 
-    def __init__(self, backoff: float = 0.12, open_width: float = GRIPPER_OPEN, timeout: float = 6.0):
+    def __init__(self, backoff: float = 0.12, open_width: float = GRIPPER_OPEN, timeout: float = 6.0, *,
+                 whole_body: bool = False, clear: float | None = None):
         super().__init__()
         self.backoff, self.open_width, self.timeout = backoff, open_width, timeout
+        self.whole_body = whole_body  # the base may back away too
+        self.clear = backoff / 2 if clear is None else clear  # m off the bar that is clear enough after 2 s
         self._opened_at: float | None = None
         self._width0 = 0.0
         self._move: MoveHand | None = None
@@ -114,19 +117,20 @@ class Release(Skill):
         if self._move is None:
             w = robot.gripper_width()
             if w < min(self._width0 + 0.03, self.open_width - 0.01) and robot.time - self.t_start < 1.5:
-                return SkillResult(RUNNING, f"release: opening, width {w * 1e3:.0f} mm")
+                return SkillResult(RUNNING, f"{self.name}: opening, width {w * 1e3:.0f} mm")
             T = robot.hand_pose()
             self._p_open = T[:3, 3].copy()
             T[:3, 3] = T[:3, 3] - T[:3, 2] * self.backoff
-            self._move = MoveHand(T, tol_m=0.01, tol_rad=0.05, settle_s=0.0, timeout=self.timeout)
+            self._move = MoveHand(T, whole_body=self.whole_body, tol_m=0.01, tol_rad=0.05, settle_s=0.0,
+                                  timeout=self.timeout)
             self._move.start(robot)
         r = self._move.poll(robot)
         moved = float(np.linalg.norm(robot.hand_pose()[:3, 3] - self._p_open))
-        if r.status != SUCCESS and robot.time - self._move.t_start > 2.0 and moved >= self.backoff / 2:
+        if r.status != SUCCESS and robot.time - self._move.t_start > 2.0 and moved >= self.clear:
             # Out of reach of the last centimetres (arm stretched round the leaf): clear enough.
             robot.stop()
-            return SkillResult(SUCCESS, f"release: backed off {moved * 1e3:.0f} mm of {self.backoff * 1e3:.0f}")
-        return SkillResult(r.status, f"release: backing off, {r.message}")
+            return SkillResult(SUCCESS, f"{self.name}: backed off {moved * 1e3:.0f} mm of {self.backoff * 1e3:.0f}")
+        return SkillResult(r.status, f"{self.name}: backing off, {r.message}")
 
 
 def _let_go_text(release: SkillResult) -> str:

@@ -141,21 +141,15 @@ def test_btcpp_verifies_instantiates_and_ticks_open_and_pass(model):
     assert tick_once_in_btcpp(model, xml)[-2:] == ["AdaptiveOpen", "PassThrough"]
 
 
-def test_btcpp_verifies_instantiates_and_ticks_open_kitchen(model):
-    path = TREES_DIR / "open_kitchen.xml"
+@pytest.mark.parametrize("tree, main, ticks", [
+    ("open_kitchen.xml", "OpenKitchenFront", ["NavigateToLook", "DetectFront", "ApproachFront", "Grasp", "OpenFront",
+                                              "ReleaseHandle"]),
+    ("open_lid.xml", "OpenLid", ["NavigateToLook", "DetectLid", "ApproachLid", "Grasp", "OpenLid", "ReleaseHandle"]),
+])
+def test_btcpp_verifies_instantiates_and_ticks_the_front_trees(model, tree, main, ticks):
+    path = TREES_DIR / tree
     factory = factory_with(model)
     factory.register_behavior_tree_from_text(path.read_text())
-    assert set(factory.registered_behavior_trees()) == {"OpenKitchenFront"}
+    assert set(factory.registered_behavior_trees()) == {main}
     xml, _ = stripped_tree(model, path)
-    assert tick_once_in_btcpp(model, xml) == ["NavigateToLook", "DetectFront", "ApproachFront", "Grasp", "OpenFront",
-                                              "ReleaseHandle"]
-
-
-def test_btcpp_verifies_instantiates_and_ticks_open_lid(model):
-    path = TREES_DIR / "open_lid.xml"
-    factory = factory_with(model)
-    factory.register_behavior_tree_from_text(path.read_text())
-    assert set(factory.registered_behavior_trees()) == {"OpenLid"}
-    xml, _ = stripped_tree(model, path)
-    assert tick_once_in_btcpp(model, xml) == ["NavigateToLook", "DetectLid", "ApproachLid", "Grasp", "OpenLid",
-                                              "ReleaseHandle"]
+    assert tick_once_in_btcpp(model, xml) == ticks

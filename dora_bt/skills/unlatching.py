@@ -115,12 +115,12 @@ class Unlatch(LawSkill):
         # "met" 70 N with the spring giving 40. Where the bar holds the hand, it does not.
         self.T_grasp = self.target.grasp_pose(self.yaw)
         deflection = robot.hand_pose()[:3, 3] - robot.hand_pose_commanded()[:3, 3]
-        shifted = float(np.linalg.norm(deflection)) <= self.MAX_DEFLECTION
-        if shifted:
+        shift = float(np.linalg.norm(deflection))
+        if shift <= self.MAX_DEFLECTION:
             self.T_grasp[:3, 3] += deflection
         self.T_pressed = None
         self.fault_kind, self._release = None, None
-        self._law = _UnlatchLaw(self, robot, settle=shifted and float(np.linalg.norm(deflection)) > 5e-4)
+        self._law = _UnlatchLaw(self, robot, settle=5e-4 < shift <= self.MAX_DEFLECTION)
         robot.run_hand_controller(self._law)
 
     def _poll(self, robot: Robot) -> SkillResult:

@@ -154,7 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     def scene_args(sp, default="workshop"):
-        sp.add_argument("--scene", default=default, help="workshop | door-detect | door-opening | random | kitchen")
+        sp.add_argument("--scene", default=default, help="workshop | door-detect | door-opening | random | kitchen | mixed (the seed picks a door, cabinet door, drawer or lid)")
         sp.add_argument("--door", action="append", metavar="KEY=VALUE", help="override a DoorSpec field (repeatable)")
         sp.add_argument("--seed", type=seed, default=None, help="seed (an integer >= 0) for the random scene and sensor noise")
 

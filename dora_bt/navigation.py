@@ -42,8 +42,10 @@ def plan_path(
     """A* path (N, 2) of world points from ``start_xy`` to ``goal_xy`` keeping
     ``robot_radius`` m from every obstacle (8-connected, Euclidean costs).
 
-    ``start_radius`` (default ``robot_radius``) is the clearance demanded at the start
-    cell only, so that a robot parked close to a wall can still leave.
+    ``start_radius`` (default ``robot_radius``) is the clearance demanded at the start,
+    so that a robot parked close to a wall can still leave: the path may run through cells
+    with that much clearance near the start, as far as it takes to gain ``robot_radius``
+    driving straight away from the obstacle.
     """
     clear = clearance_map(grid)
     h, w = clear.shape
@@ -56,6 +58,11 @@ def plan_path(
                 f"{name} ({xy[0]:.2f}, {xy[1]:.2f}) m is inside an obstacle or closer than {need:.2f} m to one"
             )
     ok = clear >= robot_radius
+    need = start_radius or robot_radius
+    if need < robot_radius:  # the way out: moving away from the nearest obstacle gains clearance 1:1
+        reach = (robot_radius - need) / grid.resolution + 2.0  # cells, with two of discretisation
+        ii, jj = np.ogrid[:h, :w]
+        ok |= (clear >= need) & ((ii - s[0]) ** 2 + (jj - s[1]) ** 2 <= reach**2)
     ok[s] = True
     steps = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
     cost = {s: 0.0}

@@ -124,6 +124,9 @@ def run_mission(
     monitor protocol on that port (:mod:`dora_bt.groot`). ``look`` (a DoorLook), ``noise`` (a
     SensorNoise) and ``faults`` (:mod:`dora_bt.world.faults`) shape the world; ``cabinet`` ((field,
     value) pairs) the kitchen's target front."""
+    from .world.scenes import resolve_scene
+
+    scene, cabinet = resolve_scene(scene, seed, cabinet)  # the mixed scene: the one with its seed's kind of target
     tree_path = Path(tree_path) if tree_path is not None else scene_tree(scene)
     py_trees.blackboard.Blackboard.storage.clear()
     root = load_tree(tree_path, nodes=nodes)
@@ -170,6 +173,11 @@ def make_world(scene: str = "workshop", door=None, start: Start = Start(), seed:
     if not enclosed(grid, (i, j)):
         world.close()
         raise StartRefused(pose, "is outside the room's walls")
+    turn = world.robot.dims.base_radius  # the planner's start clearance (plan_base_path)
+    if clearance[i, j] < turn:
+        world.close()
+        raise StartRefused(pose, f"is {clearance[i, j]:.2f} m from an obstacle: the base needs {turn:.2f} m to turn "
+                                 "in place and leave")
     world.reset(base_pose=pose)
     return world
 
@@ -352,6 +360,8 @@ def _outcome(tree, world, status, wall: float, record, limit: float, max_angle_d
         "reason": reason,
         "failed_node": failed,
         "door_opened": opened,
+        "target_kind": "door",  # a kitchen front's or the lid's scoring (PeakFront, PeakLid) replaces these two
+        "opened": opened,
         "door_angle_deg": float(np.rad2deg(truth.angle)),
         "max_door_angle_deg": max_angle_deg,
         "sim_time_s": round(world.time, 3),
@@ -580,12 +590,15 @@ def run_cli(args, door, nodes=None, look=None, noise=None, faults=(), cabinet=()
             if given:
                 raise DoraError(f"--watch does not combine with {flag} yet (each rerun would need its own server or file)")
 
-        return watch(args, door, start, live if live.live else None, pace)
+        return watch(args, door, start, live if live.live else None, pace,
+                     world_options=dict(look=look, noise=noise, faults=faults, cabinet=cabinet))
     record = None
     if args.record:
         record = Path(args.record)
     elif not args.no_record and not live.live:  # watching live records to a file only with --record
-        stem = Path(args.tree).stem if args.tree else scene_tree(args.scene).stem
+        from .world.scenes import resolve_scene
+
+        stem = Path(args.tree).stem if args.tree else scene_tree(resolve_scene(args.scene, args.seed, cabinet)[0]).stem
         RECORDINGS_DIR.mkdir(exist_ok=True)
         record = RECORDINGS_DIR / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}.rrd"
     outcome = run_mission(

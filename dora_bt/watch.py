@@ -127,12 +127,16 @@ class FileWatcher:
                 raise Restart(loaded)
 
 
-def watch(args, door, start, live, pace) -> int:
-    """The ``--watch`` loop (see the module docstring)."""
-    from .runner import RECORDINGS_DIR, execute, make_world
-    from .tree import DEFAULT_TREE, load_tree
+def watch(args, door, start, live, pace, world_options: dict | None = None) -> int:
+    """The ``--watch`` loop (see the module docstring); ``world_options``: ``make_world``'s
+    look, noise, faults and cabinet, as ``dora-bt run`` without ``--watch`` gets them."""
+    from .runner import RECORDINGS_DIR, execute, make_world, opens_lid
+    from .tree import load_tree, scene_tree
+    from .world.scenes import resolve_scene
 
-    tree_path = Path(args.tree) if args.tree else DEFAULT_TREE
+    options = dict(world_options or {})
+    scene, options["cabinet"] = resolve_scene(args.scene, args.seed, options.get("cabinet", ()))
+    tree_path = Path(args.tree) if args.tree else scene_tree(scene)
     specs = getattr(args, "nodes", None) or []
 
     def load():
@@ -154,12 +158,18 @@ def watch(args, door, start, live, pace) -> int:
     if root is None:
         raise DoraError(f"{tree_path}: the tree does not load; fix it and run again")
     watcher = FileWatcher(load, files)
+
+    def new_world():
+        # The lid's start is the lid's, as run_mission places it (the tree may change between runs).
+        target = "lid" if opens_lid(scene, root) else "door"
+        return make_world(scene, door=door, start=start, seed=args.seed, target=target, **options)
+
     checkpoint: Checkpoint | None = None
     runs = 0
     try:
         while True:
             runs += 1
-            world = make_world(args.scene, door=door, start=start, seed=args.seed)
+            world = new_world()
             forced: list[str] = []
             if checkpoint is not None:
                 world.restore_state(checkpoint.world)
@@ -173,7 +183,7 @@ def watch(args, door, start, live, pace) -> int:
                           file=sys.stderr, flush=True)
                     checkpoint = None
                     world.close()
-                    world = make_world(args.scene, door=door, start=start, seed=args.seed)
+                    world = new_world()
             keeper = None
             if args.from_node and checkpoint is None:
                 keeper = Checkpointer(world, args.from_node)

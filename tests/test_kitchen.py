@@ -219,3 +219,37 @@ def test_bad_cabinet_input_is_one_error_line(args, words):
 def test_cabinet_input_needs_the_kitchen():
     line = one_error_line(dora("run", "--scene", "workshop", "--cabinet", "kind=drawer", "--no-record"))
     assert "--scene kitchen" in line
+
+
+# -- the mixed scene: the seed picks the kind of target -------------------------------------------
+
+def test_the_mixed_scene_draws_every_kind_and_builds_the_scene_that_has_it():
+    from dora_bt.world.scenes import MIXED_KINDS, mixed_kind, resolve_scene
+
+    kinds = {s: mixed_kind(s) for s in range(40)}
+    assert set(kinds.values()) == set(MIXED_KINDS)
+    assert max(list(kinds.values()).count(k) for k in MIXED_KINDS) <= 20  # no kind crowds the others out
+    assert resolve_scene("random", 3) == ("random", ())  # the other scenes are themselves
+    for kind in ("drawer", "cabinet_door", "lid"):
+        seed = next(s for s, k in kinds.items() if k == kind)
+        scene = build_scene("mixed", seed=seed)
+        assert scene.name == resolve_scene("mixed", seed)[0]
+        if kind == "lid":
+            assert scene.name == "door-opening"
+        else:
+            assert scene.name == "kitchen" and scene.kitchen.target.spec.kind == kind
+    with pytest.raises(UnknownName):
+        resolve_scene("mixed", 1, (("kind", "drawer"),))
+
+
+@pytest.mark.parametrize("kind", ["drawer", "door"])
+def test_the_mixed_scene_runs_the_tree_for_its_kind(kind):
+    """``dora-bt run --scene mixed --seed N`` picks the tree for the seed's kind and opens it."""
+    from dora_bt.world.scenes import mixed_kind
+
+    seed = next(s for s in range(100, 200) if mixed_kind(s) == kind)
+    proc = dora("run", "--scene", "mixed", "--seed", str(seed), "--no-record", "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout.splitlines()[-1])
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["target_kind"] == kind and out["opened"] is True

@@ -29,14 +29,15 @@ def facing_pose(point_world: np.ndarray, normal_world: np.ndarray, robot_xy: np.
 
 def plan_base_path(robot, goal_xy, grid=None) -> np.ndarray:
     """A* path for the base from where it stands: ``base_radius + 5 cm`` of clearance on
-    the way, less at the start (a base parked close to a wall can still leave).
+    the way, ``base_radius`` at the start (a base parked close to a wall can still turn in
+    place and leave).
     ``grid``: the map to plan on (default the static map). Raises PlanningError."""
     return plan_path(
         grid if grid is not None else robot.static_map(),
         robot.odometry().xy,
         np.asarray(goal_xy[:2], dtype=float),
         robot.dims.base_radius + 0.05,
-        start_radius=robot.dims.base_radius - 0.1,
+        start_radius=robot.dims.base_radius,
     )
 
 

@@ -69,22 +69,33 @@ def as_expected(expected: str, row: dict) -> bool:
 
 
 def door_kind(row: dict) -> str:
+    """``opens-hinge`` for a door whose spec the campaign drew, the outcome's ``target_kind``
+    for a kitchen front or the lid, else "from the scene"."""
+    kind = _outcome(row).get("target_kind")
+    if kind not in (None, "door"):
+        return kind
     door = row["params"].get("door", {})
     if "opens" in door and "hinge" in door:
         return f"{door['opens']}-{door['hinge']}"
     return "from the scene"
 
 
-def opened(row: dict) -> bool | None:
-    """Whether the episode's target opened by the simulator's truth: the outcome's ``opened``
-    (the kitchen's fronts) where it has one, else ``door_opened``."""
+def _outcome(row: dict) -> dict:
+    """The row's whole outcome as a dict (stored as JSON text; {} where there is none)."""
     outcome = row.get("outcome")
     if isinstance(outcome, str):
         try:
             outcome = json.loads(outcome)
         except ValueError:
             outcome = None
-    if isinstance(outcome, dict) and outcome.get("opened") is not None:
+    return outcome if isinstance(outcome, dict) else {}
+
+
+def opened(row: dict) -> bool | None:
+    """Whether the episode's target opened by the simulator's truth: the outcome's ``opened``
+    (the kitchen's fronts) where it has one, else ``door_opened``."""
+    outcome = _outcome(row)
+    if outcome.get("opened") is not None:
         return bool(outcome["opened"])
     return None if row.get("door_opened") is None else bool(row["door_opened"])
 

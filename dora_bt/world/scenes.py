@@ -7,7 +7,12 @@
   the workshop's door;
 * ``random``: a room with one door whose spec and look are drawn from a seed;
 * ``kitchen``: the workshop's room with a counter of drawers and cabinet doors against the
-  south wall (:mod:`dora_bt.world.kitchen`), drawn from a seed, one front the target.
+  south wall (:mod:`dora_bt.world.kitchen`), drawn from a seed, one front the target;
+* ``mixed``: the seed chooses the kind of target among ``MIXED_KINDS`` (a door, a cabinet
+  door, a drawer, the box lid) and the scene that has it: the ``random`` room for a door,
+  the ``kitchen`` with a target of that kind, the ``door-opening`` scene for the lid
+  (:func:`resolve_scene`). ``random`` stays a room with a door: the clean campaign and
+  ``bench doors`` are measured on it.
 
 Every room has a corridor behind its door wall, so that push doors open into free space.
 """
@@ -40,7 +45,29 @@ from .injection import add_fault_bodies
 from .kitchen import COUNTER_DEPTH, KitchenNames, add_kitchen_counter, random_kitchen
 from .robot import add_robot
 
-SCENES = ("workshop", "door-detect", "door-opening", "random", "kitchen")
+SCENES = ("workshop", "door-detect", "door-opening", "random", "kitchen", "mixed")
+MIXED_KINDS = ("door", "cabinet_door", "drawer", "lid")  # the mixed scene's targets, one drawn per seed
+
+
+def mixed_kind(seed: int | None) -> str:
+    """The kind of target the ``mixed`` scene of ``seed`` has, each of ``MIXED_KINDS`` as likely."""
+    return MIXED_KINDS[int(np.random.default_rng([13, seed or 0]).integers(len(MIXED_KINDS)))]
+
+
+def resolve_scene(name: str, seed: int | None, cabinet: tuple = ()) -> tuple[str, tuple]:
+    """``(scene, cabinet)`` as built: the ``mixed`` scene of ``seed`` becomes the scene that
+    has its kind of target (a kitchen front's kind goes in as a ``cabinet`` field); any
+    other scene is itself. Cheap: nothing is built."""
+    if name != "mixed":
+        return name, tuple(cabinet)
+    if cabinet:
+        raise UnknownName("scene with cabinets", name, ("kitchen",))
+    kind = mixed_kind(seed)
+    if kind == "door":
+        return "random", ()
+    if kind == "lid":
+        return "door-opening", ()
+    return "kitchen", (("kind", kind),)
 
 
 @dataclass(frozen=True)
@@ -82,6 +109,8 @@ def build_scene(name: str, door: DoorSpec | None = None, seed: int | None = None
     ((field, value) pairs, ``--cabinet``) sets fields of the kitchen's target front."""
     if name not in SCENES:
         raise UnknownName("scene", name, SCENES)
+    if name == "mixed":
+        name, cabinet = resolve_scene(name, seed, cabinet)
     if cabinet and name != "kitchen":
         raise UnknownName("scene with cabinets", name, ("kitchen",))
     rng = np.random.default_rng(seed)

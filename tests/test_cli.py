@@ -77,6 +77,13 @@ def test_start_inside_an_obstacle(rec):
     assert_clean_error(dora("run", "--start", "5.2,2.4,0", "--record", str(rec)), "obstacle")
 
 
+def test_start_too_close_to_turn(rec):
+    # 4.4 m from the door and 2.4 m to the left is 0.40 m from the workshop's table: the base
+    # fits, but cannot turn in place to leave (clean campaign episode 23 started so, 0.29 m
+    # from a wall, and failed in NavigateToDoor).
+    assert_clean_error(dora("run", "--start", "4.4,2.4,0", "--record", str(rec)), "turn in place")
+
+
 def test_start_outside_the_room(rec):
     # 2 m out from the box lid and 3 m to its right is beyond the workshop's east wall: free
     # floor on the map, but not the room's (the run used to start there and fail).

@@ -54,6 +54,27 @@ def test_ik_reaches_a_reachable_pose(world):
     assert np.rad2deg(np.arccos(np.clip(cos_angle, -1, 1))) < 1.0
 
 
+def test_a_base_parked_near_a_wall_plans_its_way_out(world):
+    """The start may be as close to an obstacle as the base's turning radius: the path leaves
+    through cells with that clearance (before, a start under 0.51 m never planned though the
+    planner asked 0.43 m); under it the start is refused by name."""
+    from dora_bt.navigation import PlanningError, clearance_map
+
+    robot = world.robot
+    grid = robot.static_map()
+    clear = clearance_map(grid)
+    radius = robot.dims.base_radius
+    goal = np.array([0.0, 2.0])
+    for x in np.arange(-3.6, -3.3, 0.01):  # towards the workshop's west wall (x = -4)
+        c = clear[grid.cell_of((x, 0.0))]
+        if c < radius:
+            with pytest.raises(PlanningError, match="start"):
+                plan_path(grid, (x, 0.0), goal, radius + 0.05, start_radius=radius)
+        else:
+            path = plan_path(grid, (x, 0.0), goal, radius + 0.05, start_radius=radius)
+            np.testing.assert_allclose(path[-1], goal)
+
+
 def test_base_drives_to_a_goal_three_metres_away(world):
     robot = world.robot
     start = robot.odometry()

@@ -68,6 +68,9 @@ def as_expected(expected: str, row: dict) -> bool:
     return False
 
 
+FRONT_KINDS = ("cabinet_door", "drawer", "lid")  # targets other than a door (the outcome's target_kind)
+
+
 def door_kind(row: dict) -> str:
     """``opens-hinge`` for a door whose spec the campaign drew, the outcome's ``target_kind``
     for a kitchen front or the lid, else "from the scene"."""
@@ -77,7 +80,7 @@ def door_kind(row: dict) -> str:
     door = row["params"].get("door", {})
     if "opens" in door and "hinge" in door:
         return f"{door['opens']}-{door['hinge']}"
-    return "from the scene"
+    return "door" if kind == "door" else "from the scene"
 
 
 def _outcome(row: dict) -> dict:
@@ -336,7 +339,7 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
     for r in rows:
         kinds[door_kind(r)][0] += r["status"] == SUCCESS
         kinds[door_kind(r)][1] += 1
-    plot("kind", "by-door-kind.png", rate_chart("success by door kind (opens-hinge)", [(k, v[0], v[1]) for k, v in sorted(kinds.items())]),
+    plot("kind", "by-door-kind.png", rate_chart("success by kind (a door's opens-hinge, or the target's)", [(k, v[0], v[1]) for k, v in sorted(kinds.items())]),
          "success by door kind")
     faults = defaultdict(lambda: [0, 0])
     for r in rows:
@@ -357,8 +360,10 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
                  f"success against {key} ({dist.describe()})")
 
     s = summary
+    tree_name = spec.tree or ("per target kind (dora-bt run's default for the scene)" if spec.scene == "mixed"
+                              else "trees/open_door.xml (default)")
     body = [f"<h1>Campaign {_e(Path(spec.path).name)}</h1>",
-            f'<p class="muted">{_e(spec.path)} &middot; tree {_e(spec.tree or "trees/open_door.xml (default)")} &middot; '
+            f'<p class="muted">{_e(spec.path)} &middot; tree {_e(tree_name)} &middot; '
             f"scene {_e(spec.scene)} &middot; seed {spec.seed} &middot; written {_e(time.strftime('%Y-%m-%d %H:%M:%S'))}</p>",
             f'<p class="big">{s["succeeded"]} / {s["finished"]} SUCCESS ({_pct(s["success_rate"])}; 95% Wilson '
             f'{_pct(s["wilson_low"])} - {_pct(s["wilson_high"])})</p>',
@@ -374,19 +379,19 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
               ("peak_force_max_n", "largest peak force (N)", _f(s["peak_force_max_n"], 1)),
               ("force_excesses", f"episodes with a peak force above {1.1 * spec.force_limit:g} N (1.1 x limit)",
                s["force_excesses"]),
-              ("succeeded_not_opened", "SUCCESS, but the door not opened to 90 deg (the simulator's truth)",
+              ("succeeded_not_opened", "SUCCESS, but the target not opened (the simulator's truth: a door to 90 deg)",
                s["succeeded_not_opened"]),
               ("start_redraws", "starts drawn again (inside an obstacle or outside the room)", s["start_redraws"])]
     body += [f'<tr><th>{_e(label)}</th><td class="n" id="{key}">{_e(value)}</td></tr>' for key, label, value in fields]
     body.append("</table>")
-    ok = [r for r in rows if r["status"] == SUCCESS]
+    ok = [r for r in rows if r["status"] == SUCCESS and door_kind(r) not in FRONT_KINDS]  # the door's angles: doors only
     if ok:
         swung = [r for r in ok if (r["door_angle_deg"] or 0.0) < 90.0]
         body.append(f"<p>Of the SUCCESS episodes, the door's largest angle was {_f(min(r['max_door_angle_deg'] or 0 for r in ok))}"
                     f" - {_f(max(r['max_door_angle_deg'] or 0 for r in ok))} deg; {len(swung)} ended below 90 deg "
                     f"(a closer swings the door back after the release).</p>")
 
-    body.append("<h2>By door kind</h2><table id=\"by-kind\"><tr><th>door kind</th><th>episodes</th><th>SUCCESS</th>"
+    body.append("<h2>By kind</h2><table id=\"by-kind\"><tr><th>kind (a door: opens-hinge)</th><th>episodes</th><th>SUCCESS</th>"
                 "<th>rate</th><th>95% Wilson</th></tr>")
     for kind, (k, n) in sorted(kinds.items()):
         body.append(f'<tr data-kind="{_e(kind)}"><td>{_e(kind)}</td>{_rate_cells(k, n)}</tr>')

@@ -83,7 +83,7 @@ def _cabinet_overrides(args) -> tuple:
         raise DoraError(f"--cabinet sets the kitchen's target front: it needs --scene kitchen, not {args.scene!r}")
     from .world.kitchen import CabinetSpec
 
-    CabinetSpec().with_overrides({k: v for k, v in overrides.items() if k != "kind"})  # names and types
+    CabinetSpec().with_overrides({k: v for k, v in overrides.items() if k not in ("kind", "mount")})  # names and types
     return tuple(sorted(overrides.items()))
 
 

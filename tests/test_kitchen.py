@@ -46,6 +46,15 @@ def test_cabinet_spec_validates():
         CabinetSpec().with_overrides({"colour": "red"})
     with pytest.raises(InvalidSpec, match="hinge"):
         CabinetSpec(kind="cabinet_door", width=0.4, height=0.6, bottom=0.2, hinge="top")
+    with pytest.raises(InvalidSpec, match="mount"):
+        CabinetSpec(mount="ceiling")
+    with pytest.raises(InvalidSpec, match="cabinet_door"):
+        CabinetSpec(kind="drawer", mount="wall", bottom=1.4)
+    with pytest.raises(InvalidSpec, match="over the worktop"):
+        CabinetSpec(kind="cabinet_door", mount="wall", height=0.6, bottom=1.0)
+    with pytest.raises(InvalidSpec, match="under the worktop"):
+        CabinetSpec(kind="cabinet_door", height=0.6, bottom=0.5)
+    assert CabinetSpec(kind="cabinet_door", mount="wall", height=0.6, bottom=1.4).handle_height == pytest.approx(1.46)
 
 
 def test_random_kitchens_have_a_reachable_target_of_the_asked_kind():
@@ -53,8 +62,16 @@ def test_random_kitchens_have_a_reachable_target_of_the_asked_kind():
         for kind in ("drawer", "cabinet_door"):
             k = random_kitchen(np.random.default_rng(seed), kind=kind)
             t = k.target_spec
-            assert t.kind == kind and 0.4 <= t.handle_height <= 0.86
+            if t.mount == "wall":  # a wall cabinet's door, its handle at its bottom
+                assert t.kind == "cabinet_door" and 1.4 <= t.handle_height <= 1.6
+            else:
+                assert t.kind == kind and 0.4 <= t.handle_height <= 0.86
             assert len(k.fronts) >= 8 and {f.kind for f in k.fronts} == {"drawer", "cabinet_door"}
+            assert {f.mount for f in k.fronts} == {"base", "wall"}
+    mounts = [random_kitchen(np.random.default_rng(s), kind="cabinet_door").target_spec.mount for s in range(40)]
+    assert 8 <= mounts.count("wall") <= 32  # about half the cabinet-door targets hang on the wall
+    wall = random_kitchen(np.random.default_rng(3), overrides={"mount": "wall", "hinge": "left"})
+    assert (wall.target_spec.mount, wall.target_spec.kind, wall.target_spec.hinge) == ("wall", "cabinet_door", "left")
     k = random_kitchen(np.random.default_rng(3), overrides={"kind": "cabinet_door", "width": "0.35", "hinge": "right"})
     assert (k.target_spec.kind, k.target_spec.hinge) == ("cabinet_door", "right")
     assert k.target_spec.width == pytest.approx(0.35)
@@ -200,6 +217,20 @@ def test_the_kitchen_mission_opens_a_cabinet_door():
     assert out["handle_error_m"] < 0.01
 
 
+def test_the_kitchen_mission_opens_a_wall_cabinet_door():
+    """A wall cabinet's door, its handle 1.4-1.6 m up across the worktop: the face searched
+    above the worktop, the bar grasped from below (the approach pitched up), the base centred
+    on the hand's quarter circle."""
+    from dora_bt.runner import run_mission
+
+    out = run_mission(scene="kitchen", seed=10, cabinet=(("mount", "wall"),), record=None)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["target_kind"] == "cabinet_door" and out["opened"] is True
+    assert out["kind_measured"] == "cabinet_door" and out["joint_estimated"] == "revolute"
+    assert out["peak_force_n"] < 80.0
+    assert out["handle_error_m"] < 0.01 and out["hinge_error_m"] < 0.02
+
+
 # -- the CLI ----------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("args, words", [
@@ -208,6 +239,8 @@ def test_the_kitchen_mission_opens_a_cabinet_door():
     (["--cabinet", "travel=2"], ["travel"]),
     (["--cabinet", "depth=0.3"], ["depth"]),
     (["--cabinet", "travel=far"], ["travel", "far"]),
+    (["--cabinet", "mount=ceiling"], ["mount", "ceiling"]),
+    (["--cabinet", "mount=wall", "--cabinet", "kind=drawer"], ["kind", "wall"]),
 ])
 def test_bad_cabinet_input_is_one_error_line(args, words):
     line = one_error_line(dora("run", "--scene", "kitchen", "--seed", "1", "--no-record", "--json", *args))

@@ -19,6 +19,7 @@ from .. import skills
 from ..control import AdaptiveConfig
 from ..control.adaptive import scaled_to_radius
 from ..errors import DoraError
+from ..navigation import clearance_map
 from ..perception.fronts import FrontEstimate, classify_front, estimate_front
 from ..perception.holes import fill_speckle_holes
 from ..skills.articulated import FrontTarget, OpenFront as OpenFrontSkill, ReleaseFront as ReleaseFrontSkill
@@ -39,6 +40,7 @@ LOOK_CAMERA_OUT, LOOK_CAMERA_UP = 0.8, 0.35  # m: the camera's place, out from t
 # seams: a 0.6 m door's hinge edge stands 0.5 m from its handle, beyond the first view's
 # half width (0.42 m at 0.8 m).
 LOOK_AGAIN_OUT, LOOK_AGAIN_UP = 1.15, 0.45
+STANDOFF_MAX_OUT = 0.3  # m: how far a stand-off inside the map's margin moves out along the front's normal
 
 
 def _towards_robot(robot, p_world) -> np.ndarray:
@@ -110,7 +112,22 @@ class NavigateToFront(Navigate):
             return float(xy[0]), float(xy[1]), float(math.atan2(-n[1], -n[0]))
         if self.mode == "hinge" and target.p_hinge_world is not None:
             return standoff_base_pose(hinge_target(target))
-        return front_standoff_base_pose(target)
+        return self._clear_of_the_map(front_standoff_base_pose(target), target.n_out_world)
+
+    def _clear_of_the_map(self, pose, n_out, step: float = 0.02, max_out: float = STANDOFF_MAX_OUT):
+        """``pose`` moved out along the front's normal until the planner can reach it (the
+        base's clearance on the static map): a wall cabinet's handle stands behind the base
+        units' face, so its stand-off can fall inside the counter's margin."""
+        grid = self.robot.static_map()
+        clear = clearance_map(grid)
+        need = self.robot.dims.base_radius + 0.05  # plan_base_path's clearance on the way
+        n = np.asarray(n_out, dtype=float)[:2]
+        for k in range(int(round(max_out / step)) + 1):
+            xy = np.asarray(pose[:2]) + n * (k * step)
+            i, j = grid.cell_of(xy)
+            if 0 <= i < clear.shape[0] and 0 <= j < clear.shape[1] and clear[i, j] >= need:
+                return float(xy[0]), float(xy[1]), pose[2]
+        return pose  # the planner says why
 
 
 class DetectFront(RobotBehaviour):
@@ -242,7 +259,8 @@ class GraspFront(SkillChain):
 
     def make_skills(self):
         target = self.get_input("target")
-        return [skills.ApproachPreGrasp(target, distance=float(self.get_input("pregrasp_distance")), yaw=0.0),
+        return [skills.ApproachPreGrasp(target, distance=float(self.get_input("pregrasp_distance")), yaw=0.0,
+                                        width=target.pregrasp_width),
                 skills.MoveIn(target, yaw=0.0), skills.Grasp()]
 
     def update(self) -> Status:

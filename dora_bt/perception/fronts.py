@@ -28,6 +28,17 @@ from ..interface import RGBDFrame
 from .planes import PlaneFrame, block_cloud, depth_sigma, ransac_plane, rectify
 
 FACE_Z = (0.15, 0.86)  # m above the floor: the fronts, under the worktop
+# A kitchen's standard heights (EN 1116: a worktop at 0.9 m) are the robot's prior: a front
+# whose handle is pointed at above the worktop is a wall cabinet's, whose face is searched for
+# between the worktop and the ceiling, clear of the base units' face 0.25 m nearer.
+WORKTOP_Z = 0.9  # m
+WALL_FACE_Z = (1.0, 2.3)  # m above the floor: the wall cabinets' fronts
+
+
+def face_band(p_near) -> tuple[float, float]:
+    """The heights (m, world z) a front's face is searched in: ``WALL_FACE_Z`` for a point
+    (the hint, a handle) above the worktop, else ``FACE_Z``."""
+    return WALL_FACE_Z if p_near is not None and float(np.asarray(p_near)[2]) > WORKTOP_Z else FACE_Z
 HANDLE_D = (0.022, 0.065)  # m in front of the face: a bar's near surface (and its posts)
 BAR_RADIUS = 0.0095  # m, the bars' radius the grasp point is measured from (a 19 mm bar)
 GRID = 0.005  # m, the handle grid on the face
@@ -62,18 +73,19 @@ class FrontEstimate:
 
 
 def find_face(frame: RGBDFrame, rng: np.random.Generator | None = None, near: np.ndarray | None = None,
-              within: float | None = None, exclude: np.ndarray | None = None) -> tuple[PlaneFrame, int] | None:
+              within: float | None = None, exclude: np.ndarray | None = None,
+              band: tuple[float, float] = FACE_Z) -> tuple[PlaneFrame, int] | None:
     """The counter's face: the vertical plane through most depth blocks at front heights
-    (``near``, ``within``: of the blocks within ``within`` m of the world point ``near``,
-    horizontally; ``exclude``: a mask of the block cloud's points to leave out)."""
-    found = _face_fit(frame, rng, near, within, exclude)
+    (``band``, m; ``near``, ``within``: of the blocks within ``within`` m of the world point
+    ``near``, horizontally; ``exclude``: a mask of the block cloud's points to leave out)."""
+    found = _face_fit(frame, rng, near, within, exclude, band)
     return None if found is None else found[:2]
 
 
-def _face_fit(frame, rng, near, within, exclude):
+def _face_fit(frame, rng, near, within, exclude, band=FACE_Z):
     cloud = block_cloud(frame)
     p = cloud.p_world
-    keep = (p[:, 2] > FACE_Z[0]) & (p[:, 2] < FACE_Z[1])
+    keep = (p[:, 2] > band[0]) & (p[:, 2] < band[1])
     if near is not None and within is not None:
         keep &= np.linalg.norm(p[:, :2] - np.asarray(near, dtype=float)[:2], axis=1) < within
     if exclude is not None:
@@ -93,15 +105,16 @@ def _face_fit(frame, rng, near, within, exclude):
     return PlaneFrame.from_plane(c, n, frame.T_world_camera[:3, 3]), int(inliers.sum()), used
 
 
-def find_handles(frame: RGBDFrame, face: PlaneFrame, min_length: float = 0.06) -> list[tuple[np.ndarray, float, float]]:
-    """Horizontal bars standing off ``face``, ``min_length`` m long or more (and at most 0.35 m):
-    ``(p_middle_world, length, height_extent)``."""
+def find_handles(frame: RGBDFrame, face: PlaneFrame, min_length: float = 0.06,
+                 band: tuple[float, float] = FACE_Z) -> list[tuple[np.ndarray, float, float]]:
+    """Horizontal bars standing off ``face`` at ``band`` heights (m), ``min_length`` m long or
+    more (and at most 0.35 m): ``(p_middle_world, length, height_extent)``."""
     v, u = np.nonzero(frame.depth > 0)
     pts_cam = frame.intrinsics.backproject(u, v, frame.depth[v, u])
     T = frame.T_world_camera
     pts = pts_cam @ T[:3, :3].T + T[:3, 3]
     q = face.to_plane(pts)
-    sel = (q[:, 2] > HANDLE_D[0]) & (q[:, 2] < HANDLE_D[1]) & (pts[:, 2] > FACE_Z[0]) & (pts[:, 2] < FACE_Z[1])
+    sel = (q[:, 2] > HANDLE_D[0]) & (q[:, 2] < HANDLE_D[1]) & (pts[:, 2] > band[0]) & (pts[:, 2] < band[1])
     q = q[sel]
     if len(q) < 20:
         return []
@@ -205,14 +218,15 @@ def estimate_front(frame: RGBDFrame, hint_world: np.ndarray | None = None, max_h
     ``min_handle``: the shortest bar (m); ``edges``: how the front's sides are found
     (:func:`classify_front`)."""
     hint = None if hint_world is None else np.asarray(hint_world, dtype=float)
+    band = face_band(hint)
     exclude = None
     for _ in range(max(1, faces)):
-        found = _face_fit(frame, None, hint if face_within else None, face_within, exclude)
+        found = _face_fit(frame, None, hint if face_within else None, face_within, exclude, band)
         if found is None:
             return None
         face, support, used = found
         exclude = used if exclude is None else exclude | used
-        handles = find_handles(frame, face, min_length=min_handle)
+        handles = find_handles(frame, face, min_length=min_handle, band=band)
         if not handles:
             continue
         if hint is not None:
@@ -241,7 +255,7 @@ def classify_front(frame: RGBDFrame, face: PlaneFrame | None, p_handle: np.ndarr
     if edges not in ("seams", "outline"):
         raise ValueError(f"edges must be 'seams' or 'outline', got {edges!r}")
     if face is None:
-        found = find_face(frame, near=p_handle if face_within else None, within=face_within)
+        found = find_face(frame, near=p_handle if face_within else None, within=face_within, band=face_band(p_handle))
         if found is None:
             return None, None, (None, None)
         face = found[0]

@@ -27,6 +27,11 @@ from .skill import FAILURE, GRIPPER_OPEN, RUNNING, SUCCESS, ForceLaw, LawSkill, 
 from .target import Z_WORLD, _rotation, _unit
 
 FRONT_KINDS = ("drawer", "cabinet_door")
+HIGH_HANDLE_Z = 1.2  # m: a handle above this is grasped from below (FrontTarget.grasp_pitch)
+HIGH_GRASP_PITCH = math.radians(35.0)  # rad
+# The fingers open this wide (m) for a pitched grasp: at the full 0.11 m the lower pad, tilted
+# towards the front, met the front's face (330 N on the wrist, the door pushed on its stop).
+PITCHED_GRASP_WIDTH = 0.06
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,14 +93,31 @@ class FrontTarget:
     def approach_world(self) -> np.ndarray:
         return -self.n_out_world
 
+    @property
+    def grasp_pitch(self) -> float:
+        """rad the approach rises into the front: ``HIGH_GRASP_PITCH`` for a handle above
+        ``HIGH_HANDLE_Z`` (a wall cabinet's, across the worktop: the UR10 on the MiR200
+        reaches it level only with its elbow straight), else 0."""
+        return HIGH_GRASP_PITCH if float(self.p_handle_world[2]) > HIGH_HANDLE_Z else 0.0
+
+    @property
+    def pregrasp_width(self) -> float:
+        """m the fingers open for the approach: ``PITCHED_GRASP_WIDTH`` for a pitched grasp,
+        else the full stroke."""
+        return PITCHED_GRASP_WIDTH if self.grasp_pitch > 0.0 else GRIPPER_OPEN
+
     def grasp_pose(self, yaw: float = 0.0) -> np.ndarray:
-        """T_world_hand on the bar: z into the front, y world down (the pads close
-        vertically on the horizontal bar), x = y x z. ``yaw`` (rad) about the vertical."""
-        z = self.approach_world
-        y = -Z_WORLD
-        x = np.cross(y, z)
+        """T_world_hand on the bar: z into the front (rising by ``grasp_pitch`` from below
+        a high handle), y down (the pads close across the horizontal bar), x = y x z along
+        the bar. ``yaw`` (rad) about the vertical."""
+        z0 = self.approach_world
+        y0 = -Z_WORLD
+        x = np.cross(y0, z0)
+        x /= np.linalg.norm(x)
+        z = math.cos(self.grasp_pitch) * z0 + math.sin(self.grasp_pitch) * Z_WORLD
+        y = np.cross(z, x)
         T = np.eye(4)
-        T[:3, :3] = _rotation(Z_WORLD, yaw) @ np.column_stack([x / np.linalg.norm(x), y, z])
+        T[:3, :3] = _rotation(Z_WORLD, yaw) @ np.column_stack([x, y, z])
         T[:3, 3] = self.p_handle_world
         return T
 
@@ -124,7 +146,8 @@ def front_standoff_base_pose(target: FrontTarget) -> tuple[float, float, float]:
       misses its front corner (by about 0.4 radius). The 90 deg turn takes the UR10's wrist
       through its singularity (wrist 2 at pi) near 55 deg; centred on the handle and 0.1 m
       farther out, holding the hand there read 61-76 N on four doors, from here 48-52 N on
-      three of them."""
+      three of them. A high (wall cabinet's) door: the base centred on the chord of the
+      hand's quarter circle instead, half the radius towards the hinge."""
     n = target.n_out_world
     if target.kind == "drawer":
         p = target.p_handle_world + n * 0.95
@@ -134,6 +157,12 @@ def front_standoff_base_pose(target: FrontTarget) -> tuple[float, float, float]:
         away[2] = 0.0
         away /= max(np.linalg.norm(away), 1e-9)
         lateral = 0.3 - max(0.0, target.radius - 0.42)  # a wide door's hand ends farther to the side
+        if target.grasp_pitch > 0.0:
+            # A wall cabinet's door sweeps over the base, not into it; the arm, reaching up,
+            # reaches least far: the base centred on the chord of the hand's quarter circle
+            # (from the away side, the wrist behind the hand at 90 deg stood 1.3 m off the
+            # shoulder).
+            lateral = -target.radius / 2
         p = target.p_handle_world + n * (BASE_HALF_LENGTH - 0.1 + max(target.radius + 0.12, 0.45)) + away * lateral
     return float(p[0]), float(p[1]), float(math.atan2(-n[1], -n[0]))
 

@@ -18,16 +18,19 @@ from .target import DoorTarget, resolve_grasp_yaw
 
 
 class ApproachPreGrasp(MoveHand):
-    """Fingers open, hand ``distance`` m in front of the bar along the door normal."""
+    """Fingers open (``width`` m, the full stroke by default), hand ``distance`` m in front of
+    the bar along the approach axis."""
 
     name = "approach_pregrasp"
 
-    def __init__(self, target: DoorTarget, distance: float = 0.15, yaw: float | None = None, **kwargs):
+    def __init__(self, target: DoorTarget, distance: float = 0.15, yaw: float | None = None,
+                 width: float = GRIPPER_OPEN, **kwargs):
         kwargs.setdefault("tol_m", 0.01)
+        self.width = float(width)
         super().__init__(target.pregrasp_pose(distance, resolve_grasp_yaw(target, yaw)), **kwargs)
 
     def _start(self, robot: Robot) -> None:
-        robot.command_gripper(GRIPPER_OPEN)
+        robot.command_gripper(self.width)
         super()._start(robot)
 
 

@@ -19,6 +19,9 @@ has a bar handle on two posts (a 19 mm bar, ``HANDLE_STANDOFF`` off the front's 
   as for doors), its axis on the front's outer face, angle >= 0 opening towards the room,
   up to ``DOOR_OPEN_LIMIT``. No latch (a cabinet's magnetic catch is not modelled). The
   handle is horizontal, near the free edge at the front's top.
+* Wall cabinets (``mount="wall"``): a row of cabinet doors hung on the wall above the
+  worktop, ``WALL_DEPTH`` deep (their faces ``WALL_SETBACK`` behind the base units'), the
+  handle near the free edge at the door's bottom, where a standing person reaches it.
 
 The moving parts touch the robot only (``MOVING``, as door leaves), not the carcass they
 move in; the joints' limits stand for the runners' and the hinges' stops.
@@ -52,6 +55,12 @@ HANDLE_FROM_EDGE = 0.035  # m, a cabinet door's free edge to the end of its hand
 HANDLE_FROM_TOP = 0.06  # m, a cabinet door's top edge to its handle's axis
 DOOR_OPEN_LIMIT = math.radians(110.0)  # rad, a cabinet hinge's stop
 FRONT_TOP = COUNTER_HEIGHT - WORKTOP_T - SEAM / 2  # m, the fronts' top edge under the worktop
+MOUNTS = ("base", "wall")
+WALL_DEPTH = 0.35  # m, a wall cabinet's carcass, wall to front edge
+WALL_SETBACK = COUNTER_DEPTH - WALL_DEPTH  # m, the wall cabinets' fronts behind the base units'
+WALL_MIN_BOTTOM = COUNTER_HEIGHT + 0.45  # m: a wall cabinet's lowest bottom edge, over the worktop
+WALL_MAX_TOP = 2.3  # m, a wall cabinet's highest top edge
+HANDLE_FROM_BOTTOM = 0.06  # m, a wall cabinet door's bottom edge to its handle's axis
 
 # Ranges of the fields (low, high), inclusive; some depend on the kind (_KIND_RANGES).
 _RANGES = {
@@ -77,7 +86,8 @@ class CabinetSpec:
     ``width`` x ``height`` is the front's size, ``bottom`` its lower edge above the floor.
     ``travel`` (drawers): how far it slides out. ``hinge`` (cabinet doors): ``"left"`` or
     ``"right"`` seen from the room. ``damping`` is the joint's viscous damping (N s/m for a
-    drawer, N m s/rad for a door), ``friction`` its dry friction (N, N m).
+    drawer, N m s/rad for a door), ``friction`` its dry friction (N, N m). ``mount``:
+    ``"base"`` (under the worktop) or ``"wall"`` (a wall cabinet's door, above it).
     """
 
     kind: str = "drawer"
@@ -90,10 +100,13 @@ class CabinetSpec:
     mass: float = 3.0
     damping: float = 5.0
     friction: float = 2.0
+    mount: str = "base"
 
     def __post_init__(self):
         if self.kind not in KINDS:
             raise InvalidSpec("CabinetSpec", "kind", self.kind, "'drawer' or 'cabinet_door'")
+        if self.mount not in MOUNTS:
+            raise InvalidSpec("CabinetSpec", "mount", self.mount, "'base' or 'wall'")
         for name, (lo, hi) in {**_RANGES, **_KIND_RANGES[self.kind]}.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
@@ -103,9 +116,18 @@ class CabinetSpec:
         if self.handle_length > self.width - 2 * HANDLE_FROM_EDGE:
             raise InvalidSpec("CabinetSpec", "handle_length", self.handle_length,
                               f"a handle that fits the {self.width:.2f} m front (<= width - {2 * HANDLE_FROM_EDGE} m)")
-        if self.bottom + self.height > FRONT_TOP + 1e-9 and self.bottom < COUNTER_HEIGHT:
+        if self.mount == "wall":
+            if self.kind != "cabinet_door":
+                raise InvalidSpec("CabinetSpec", "kind", self.kind, "'cabinet_door' on the wall (mount=wall)")
+            if self.bottom < WALL_MIN_BOTTOM - 1e-9:
+                raise InvalidSpec("CabinetSpec", "bottom", self.bottom,
+                                  f"a wall cabinet over the worktop (bottom >= {WALL_MIN_BOTTOM:.2f} m)")
+            if self.bottom + self.height > WALL_MAX_TOP + 1e-9:
+                raise InvalidSpec("CabinetSpec", "height", self.height,
+                                  f"a wall cabinet under {WALL_MAX_TOP} m (bottom + height <= {WALL_MAX_TOP} m)")
+        elif self.bottom + self.height > FRONT_TOP + 1e-9:
             raise InvalidSpec("CabinetSpec", "height", self.height,
-                              f"a front under the worktop (bottom + height <= {FRONT_TOP:.3f} m)")
+                              f"a front under the worktop (bottom + height <= {FRONT_TOP:.3f} m; mount=wall above it)")
         if self.bottom < PLINTH - 1e-9:
             raise InvalidSpec("CabinetSpec", "bottom", self.bottom, f"above the plinth (>= {PLINTH} m)")
 
@@ -139,6 +161,8 @@ class CabinetSpec:
         """m above the floor of the handle's axis."""
         if self.kind == "drawer":
             return self.bottom + self.height / 2
+        if self.mount == "wall":
+            return self.bottom + HANDLE_FROM_BOTTOM
         return self.bottom + self.height - HANDLE_FROM_TOP
 
     @property
@@ -240,6 +264,22 @@ def add_kitchen_counter(mj: "mujoco.MjSpec", kitchen: KitchenSpec, pos, yaw: flo
     # fronts themselves are moving parts): from the carcass edge 0.05 m in.
     box("carcass_map", (x_mid, -0.3, body_h / 2), (length / 2 - PANEL_T, 0.25, body_h / 2 - 0.01),
         look.carcass, collide=True)
+    wall = [(f, x) for f, x in zip(kitchen.fronts, kitchen.xs) if f.mount == "wall"]
+    if wall:
+        # The wall cabinets' carcass: dark, hollow behind the doors, hung on the wall.
+        w_lo = min(x - f.width / 2 for f, x in wall) - SEAM
+        w_hi = max(x + f.width / 2 for f, x in wall) + SEAM
+        z_lo = min(f.bottom for f, _ in wall) - SEAM / 2
+        z_hi = max(f.bottom + f.height for f, _ in wall) + SEAM / 2
+        wx, wz = (w_lo + w_hi) / 2, (z_lo + z_hi) / 2
+        half_x, half_z = (w_hi - w_lo) / 2, (z_hi - z_lo) / 2
+        y0 = -WALL_SETBACK
+        box("wall_back", (wx, -d + PANEL_T / 2, wz), (half_x, PANEL_T / 2, half_z), look.carcass)
+        box("wall_face", (wx, y0 - 0.01, wz), (half_x, 0.01, half_z), look.carcass, collide=False)
+        box("wall_top", (wx, (y0 - d) / 2, z_hi - PANEL_T / 2), (half_x, (d + y0) / 2, PANEL_T / 2), look.carcass)
+        box("wall_bottom", (wx, (y0 - d) / 2, z_lo + PANEL_T / 2), (half_x, (d + y0) / 2, PANEL_T / 2), look.carcass)
+        for side, xs_ in (("l", w_hi - PANEL_T / 2), ("r", w_lo + PANEL_T / 2)):
+            box(f"wall_side_{side}", (xs_, (y0 - d) / 2, wz), (PANEL_T / 2, (d + y0) / 2, half_z), look.carcass)
     fronts = []
     for i, (spec, x) in enumerate(zip(kitchen.fronts, kitchen.xs)):
         fronts.append(_add_front(frame, spec, x, f"{prefix}{i}_", i, look))
@@ -248,10 +288,11 @@ def add_kitchen_counter(mj: "mujoco.MjSpec", kitchen: KitchenSpec, pos, yaw: flo
 
 def _add_front(frame, spec: CabinetSpec, x: float, prefix: str, index: int, look: KitchenLook) -> CabinetNames:
     w, h, t = spec.width, spec.height, FRONT_T
-    y_face = FRONT_GAP + t  # the front's outer face, K frame
+    y_back = -WALL_SETBACK if spec.mount == "wall" else 0.0  # the carcass's front edge, K frame
+    y_face = y_back + FRONT_GAP + t  # the front's outer face, K frame
     hard = dict(friction=[1.0, 0.02, 0.002], condim=4, solref=[-30000.0, -300.0])
     if spec.kind == "drawer":
-        body = frame.add_body(name=f"{prefix}drawer", pos=[x, 0.0, spec.bottom])
+        body = frame.add_body(name=f"{prefix}drawer", pos=[x, y_back, spec.bottom])
         joint = body.add_joint(name=f"{prefix}slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, 1.0, 0.0],
                                range=[0.0, spec.travel], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                                frictionloss=spec.friction, armature=0.5)
@@ -277,7 +318,7 @@ def _add_front(frame, spec: CabinetSpec, x: float, prefix: str, index: int, look
                                frictionloss=spec.friction, armature=0.01)
         joint.damping[0] = spec.damping
         x_front = -hs * w / 2
-        z_handle = h - HANDLE_FROM_TOP
+        z_handle = spec.handle_height - spec.bottom  # near the top, on a wall cabinet near the bottom
         x_handle = -hs * (w - HANDLE_FROM_EDGE - spec.handle_length / 2)
     y0 = FRONT_GAP + t / 2 if spec.kind == "drawer" else -t / 2  # the front's centre, body frame
     body.add_geom(name=f"{prefix}front", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[x_front, y0, h / 2],
@@ -299,7 +340,8 @@ def _add_front(frame, spec: CabinetSpec, x: float, prefix: str, index: int, look
 
 # -- random kitchens ------------------------------------------------------------------
 
-REACHABLE_HANDLE = (0.4, 0.86)  # m: the handle heights a target may have (the arm's comfortable band)
+REACHABLE_HANDLE = (0.4, 0.86)  # m: the handle heights a base unit's target may have (the arm's comfortable band)
+WALL_TARGET_SHARE = 0.5  # of the cabinet-door targets, the share on the wall
 
 
 def _unit(rng: np.random.Generator, kind: str, width: float, hinge: str | None = None) -> list[CabinetSpec]:
@@ -338,12 +380,23 @@ def random_kitchen(rng: np.random.Generator, kind: str | None = None, overrides:
     """A counter of 4-5 units (drawer stacks and drawer-over-door units, 0.4-0.6 m wide, doors
     hinged left or right), colours drawn from ``rng``, and a target among the fronts whose
     handles are at ``REACHABLE_HANDLE`` heights: a drawer or a cabinet door, half and half, or
-    of ``kind``. ``overrides`` (``--cabinet key=value``, strings or values) set fields of the
-    target front (``kind`` picks the target's kind; a ``width`` sets its unit's)."""
+    of ``kind``. Over the units hang wall cabinets, one door each; ``WALL_TARGET_SHARE`` of
+    the cabinet-door targets are one of them (handles at 1.41-1.56 m). ``overrides``
+    (``--cabinet key=value``, strings or values) set fields of the target front (``kind``
+    picks the target's kind, ``mount`` base or wall; a ``width`` sets its unit's)."""
     overrides = dict(overrides or {})
     kind = overrides.pop("kind", kind)
+    mount = overrides.pop("mount", None)
+    if mount is not None and mount not in MOUNTS:
+        raise InvalidSpec("CabinetSpec", "mount", mount, "'base' or 'wall'")
+    if mount == "wall":
+        if kind not in (None, "cabinet_door"):
+            raise InvalidSpec("CabinetSpec", "kind", kind, "'cabinet_door' on the wall (mount=wall)")
+        kind = "cabinet_door"
     if kind is not None and kind not in KINDS:
         raise InvalidSpec("CabinetSpec", "kind", kind, "'drawer' or 'cabinet_door'")
+    # The wall cabinets come from a stream of their own, so the base units stay as they were.
+    wall_rng = rng.spawn(1)[0]
     n_units = int(rng.integers(4, 6))
     kinds = [str(rng.choice(["drawers", "door"])) for _ in range(n_units)]
     widths = [float(rng.uniform(0.4, 0.6)) for _ in range(n_units)]
@@ -367,6 +420,23 @@ def random_kitchen(rng: np.random.Generator, kind: str | None = None, overrides:
     choices = [i for i, f in enumerate(fronts) if owner[i] == unit_of_target and f.kind == want
                and REACHABLE_HANDLE[0] <= f.handle_height <= REACHABLE_HANDLE[1]]
     index = choices[int(rng.integers(0, len(choices)))]
+    # Wall cabinets over the units, one door each, hinged left or right, their bottoms level.
+    wall_bottom = float(wall_rng.uniform(WALL_MIN_BOTTOM, 1.5))
+    wall_height = float(wall_rng.uniform(0.55, min(0.7, WALL_MAX_TOP - wall_bottom)))
+    x = sum(widths) / 2
+    for u, wd in enumerate(widths):
+        w = wd - SEAM
+        hw = min(wall_rng.uniform(0.1, 0.16), w - 2 * HANDLE_FROM_EDGE - 0.05)
+        fronts.append(CabinetSpec(kind="cabinet_door", mount="wall", width=w, height=wall_height, bottom=wall_bottom,
+                                  hinge=str(wall_rng.choice(["left", "right"])), handle_length=float(hw),
+                                  mass=float(wall_rng.uniform(1.5, 4.0)), damping=float(wall_rng.uniform(0.1, 0.6)),
+                                  friction=float(wall_rng.uniform(0.05, 0.3))))
+        xs.append(x - wd / 2)
+        owner.append(u)
+        x -= wd
+    on_wall = mount == "wall" or (mount is None and want == "cabinet_door" and wall_rng.uniform() < WALL_TARGET_SHARE)
+    if on_wall:
+        index = next(i for i, f in enumerate(fronts) if owner[i] == unit_of_target and f.mount == "wall")
     if overrides:
         fronts[index] = fronts[index].with_overrides({k: str(v) for k, v in overrides.items()})
     if look is None:

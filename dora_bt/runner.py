@@ -442,6 +442,8 @@ class PeakFront:
             "target_open_fraction": round(self.fraction, 4),
             "target_position": round(truth.position, 4),  # m for a drawer, rad for a door, now
             "target_hinge": truth.spec.hinge if kind == "cabinet_door" else None,
+            "target_mount": truth.spec.mount,  # "base" (under the worktop) or "wall"
+            "target_handle_height_m": round(truth.spec.handle_height, 3),
             "kind_measured": getattr(front, "kind", None),
             "joint_estimated": joint,
         }

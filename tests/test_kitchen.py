@@ -225,6 +225,7 @@ def test_the_kitchen_mission_opens_a_wall_cabinet_door():
 
     out = run_mission(scene="kitchen", seed=10, cabinet=(("mount", "wall"),), record=None)
     assert out["status"] == "SUCCESS", out["reason"]
+    assert out["target_mount"] == "wall" and out["target_handle_height_m"] > 1.4
     assert out["target_kind"] == "cabinet_door" and out["opened"] is True
     assert out["kind_measured"] == "cabinet_door" and out["joint_estimated"] == "revolute"
     assert out["peak_force_n"] < 80.0

@@ -287,3 +287,16 @@ def test_the_mixed_scene_runs_the_tree_for_its_kind(kind):
     out = json.loads(proc.stdout.splitlines()[-1])
     assert out["status"] == "SUCCESS", out["reason"]
     assert out["target_kind"] == kind and out["opened"] is True
+
+
+def test_an_oblique_first_look_looks_again_square_on():
+    """From a start off to the side the first look saw a wall cabinet's seams hidden behind the
+    next door's edge (mixed campaign seed 202, episode 0): the front was taken for a drawer, the
+    base followed the hand and the arm met the leaf, 119 N. The second look is square on to the
+    face as measured; a front over the worktop opens arm only, whatever its kind."""
+    from dora_bt.runner import Start, run_mission
+
+    out = run_mission(scene="mixed", seed=4027311834, start=Start(1.6257, 0.9281, -0.0466), record=None)
+    assert out["target_mount"] == "wall"
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["kind_measured"] == "cabinet_door" and out["peak_force_n"] < 80.0

@@ -170,9 +170,13 @@ class DetectFront(RobotBehaviour):
         self._first = None
         self._look(LOOK_CAMERA_OUT, LOOK_CAMERA_UP)
 
-    def _look(self, out: float, up: float) -> None:
+    def _look(self, out: float, up: float, normal: np.ndarray | None = None) -> None:
+        """Turn the camera onto the hint from ``out`` m out (along ``normal``, the measured
+        face's, else towards the robot) and ``up`` m above it."""
         hint = np.asarray(self._hint, dtype=float)
         n = _towards_robot(self.robot, hint)
+        if normal is not None:
+            n = np.array([normal[0], normal[1], 0.0]) / max(float(np.linalg.norm(normal[:2])), 1e-9)
         frame = self.robot.rgbd()
         T = look_pose(self.robot.hand_pose(), frame.T_world_camera, hint, hint + n * out + np.array([0.0, 0.0, up]))
         self._move = skills.MoveHand(T, tol_m=0.01, tol_rad=0.03, settle_s=0.2, timeout=6.0)
@@ -216,10 +220,13 @@ class DetectFront(RobotBehaviour):
             else:
                 est = estimate_front(frame, self._hint, **self._settings)
             if self._first is None and est is not None and est.kind is None:
-                # A seam out of view: look again from farther out, for the front's edges only.
+                # A seam out of view, or hidden behind the next front's edge in an oblique view:
+                # look again from farther out, square on to the face as measured, for the
+                # front's edges only.
                 self._first = est
-                self.event(f"front's edges not both in view (seams at {est.front_s}): looking again from farther out")
-                self._look(LOOK_AGAIN_OUT, LOOK_AGAIN_UP)
+                self.event(f"front's edges not both in view (seams at {est.front_s}): looking again from farther out, "
+                           "square on")
+                self._look(LOOK_AGAIN_OUT, LOOK_AGAIN_UP, normal=est.normal)
                 return Status.RUNNING
             self._result = est
             self.robot.command_arm_home()

@@ -388,7 +388,10 @@ class OpenFront(LawSkill):
         super().__init__()
         if not force_limit > 0:
             raise InvalidSpec("OpenFront", "force_limit", force_limit, "> 0 N")
-        base = base or ("whole_body" if target.kind == "drawer" else "fixed")
+        # Whole body for a drawer under the worktop; arm only for a door, and for any front over
+        # the worktop (a wall cabinet's, perhaps of unknown kind): a base following the hand
+        # there drove the arm into the swinging leaf (122 N in one tick).
+        base = base or ("whole_body" if target.kind == "drawer" and target.grasp_pitch == 0.0 else "fixed")
         if base not in ("whole_body", "follow", "fixed"):
             raise InvalidSpec("OpenFront", "base", base, "'whole_body', 'follow' or 'fixed'")
         if config is None:

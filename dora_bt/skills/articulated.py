@@ -194,6 +194,9 @@ class _FrontLaw(ForceLaw):
     def __init__(self, skill: "OpenFront", robot: Robot, T_start: np.ndarray, grasp_width: float):
         cfg = skill.config
         self.skill, self.robot = skill, robot
+        # Arm only (a door), the IK keeps the arm's links off the swinging fronts: near 90 deg
+        # of a wide door the stretched forearm met the leaf (91-103 N).
+        self.avoid_collisions = skill.base == "fixed"
         tg = skill.target
         kappa = tg.kappa_prior if skill.use_prior else 0.0
         self.ctrl = AdaptiveJointController(cfg, T_start[:3, 3], tg.n_out_world, kappa)

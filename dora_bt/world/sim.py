@@ -182,6 +182,8 @@ class World:
         links = {m.body(f"ur_{name}").id for name in ARM_COLLISION_LINKS}
         arm_geoms = [i for i in range(m.ngeom) if m.geom_bodyid[i] in links and m.geom_contype[i] != 0]
         door_geoms = [m.geom(f"{door.prefix}leaf").id for door in scene.doors]
+        if scene.kitchen is not None:  # the cabinets' doors swing too (a stretched forearm met one at 90 deg)
+            door_geoms += [m.geom(f.front_geom).id for f in scene.kitchen.fronts if f.spec.kind == "cabinet_door"]
         self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms)
         self._arm_dofs = np.array(self.ik.arm_dofs)  # an index array: a list is converted on every use
         # Contiguous index sets as slices (a view, not a gather), where they are.

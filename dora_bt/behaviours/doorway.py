@@ -121,6 +121,15 @@ class PassThrough(RobotBehaviour):
 
     THICKNESS = 0.05  # m, taken for the leaf (DoorSpec's range reaches 0.06)
     JAMB_GAP = 0.01  # m, the leaf's gap to the jamb
+    FEEL_S = 1.0  # s the held lever is felt for before letting go of a pull door
+    FEEL_EASE = 0.015  # m the hand eases the leaf towards closing meanwhile
+    FEEL_N = 3.0  # N towards closing above which the leaf is taken to swing shut when let go (F/T bias <= 2 N)
+    WATCH_BACKOFF = 0.3  # m the hand backs off a pulled leaf's face: the depth camera's range starts at 0.2 m
+    WATCH_PATCH_PX = 30  # half-size (px) of the image patch the leaf's face is watched in
+    WATCH_S = 1.5  # s the leaf is watched after letting go
+    WATCH_MOVED = 0.01  # m the face may move away from the hand in that time and count as staying
+    HOME_S = 8.0  # s the arm is given to reach home
+    ENTRY_MARGIN = 0.1  # m: the base turns onto the doorway's line this far outside the leaf's swing
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
@@ -195,12 +204,131 @@ class PassThrough(RobotBehaviour):
             self.event(f"push door: holding it open while the base drives {s_goal - self._s(odom.xy):.2f} m "
                        f"through the doorway, out of the leaf's swing")
         else:
-            # The arm holds the outer face of a pulled leaf, which stands on the robot's side:
-            # the base cannot pass while holding it, and let go, a closer swings it shut
-            # across the base's way (8 of 9 random pull doors have one).
-            self._phase, self._error = "failed", ("passing a pull door is not implemented (the arm holds its outer "
-                                                  "face; let go, a closer would swing it shut across the base's way): "
-                                                  "the door is held open")
+            # The leaf stands on the robot's side; the hand holds the lever on its outer face.
+            # First feel whether the leaf pulls the hand towards closing (a closer).
+            self._feel = []
+            self._phase = "feeling"
+            self._t_phase = self.robot.time
+
+
+    # -- pull door -----------------------------------------------------------------
+    def _face_depth(self) -> float | None:
+        """The median distance (m) along the hand's approach axis from the wrist camera to
+        what the camera sees in a patch at its image's centre (the leaf's outer face, the
+        lever below the patch); None with too few valid depth pixels."""
+        frame = self.robot.rgbd()
+        h, w = frame.depth.shape
+        mask = np.zeros((h, w), dtype=bool)
+        r = self.WATCH_PATCH_PX
+        mask[h // 2 - r:h // 2 + r, w // 2 - r:w // 2 + r] = True
+        points = frame.points_world(mask)
+        if len(points) < r * r:
+            return None
+        return float(np.median((points - self._T_watch[:3, 3]) @ self._T_watch[:3, 2]))
+
+    def _closing_direction(self) -> np.ndarray:
+        """Unit, horizontal (x-y): the way the hand on the leaf moves as the leaf closes,
+        from the hand's bearing about the measured hinge."""
+        p = self.robot.hand_pose()[:3, 3][:2]
+        radial = _unit(p - self.hinge)
+        perp = np.array([-radial[1], radial[0]])
+        closed = self.hinge + self.lat * float(np.linalg.norm(p - self.hinge))
+        return perp if float(perp @ (closed - p)) >= 0 else -perp
+
+    def _update_feeling(self) -> Status:
+        """Feel the leaf through the held lever: ease the hand ``FEEL_EASE`` m the way the
+        leaf closes, slowly, and average the wrist force along that way (horizontal: the
+        gripper's weight does not enter it) over the second half. A leaf that closes by
+        itself keeps pulling the hand; one its hinge's friction holds must be pushed, and
+        the force drops or turns. (Held still, the hand carries the closer's whole torque,
+        friction or not: a 3 N m/rad closer under 6 N m of friction read 5 N.)"""
+        if not self._feel:
+            self._t_close = self._closing_direction()
+            self._T_feel = self.robot.hand_pose_commanded()
+        elapsed = self.robot.time - self._t_phase
+        T = self._T_feel.copy()
+        T[:2, 3] += self._t_close * min(self.FEEL_EASE, self.FEEL_EASE * elapsed / self.FEEL_S)
+        self.robot.command_hand(T)
+        f = float(np.asarray(self.robot.wrench().force_world)[:2] @ self._t_close)
+        self._feel.append(f if elapsed >= self.FEEL_S / 2 else math.nan)
+        if elapsed < self.FEEL_S:
+            self.feedback_message = "feeling whether the leaf pulls towards closing"
+            return Status.RUNNING
+        self._feel = [f for f in self._feel if not math.isnan(f)] or [math.inf]
+        pull = float(np.mean(self._feel))
+        if pull > self.FEEL_N:
+            self.robot.command_hand(self._T_feel)  # back to where the opening left it
+            return self._fail(f"the leaf pulls the hand {pull:.0f} N towards closing (a closer): passing a pull "
+                              f"door that swings shut needs it held from its doorway face, which is not "
+                              f"implemented; the door is held open")
+        self._release = skills.Release(backoff=self.WATCH_BACKOFF)
+        self._release.start(self.robot)
+        self._phase = "releasing"
+        self.event(f"pull door: the leaf pulls the hand {pull:+.1f} N towards closing; letting go of the handle, "
+                   f"to watch whether it stays open")
+        return Status.RUNNING
+
+    def _update_releasing(self) -> Status:
+        result = self._release.poll(self.robot)
+        if result.status == skills.RUNNING:
+            self.feedback_message = "letting go of the handle"
+            return Status.RUNNING
+        if result.status == skills.FAILURE:
+            return self._fail(f"could not let go of the handle: {result.message}")
+        self._T_watch = self.robot.hand_pose()
+        self._watch: list[tuple[float, float]] = []
+        self._phase = "watching"
+        return Status.RUNNING
+
+    def _update_watching(self) -> Status:
+        d = self._face_depth()
+        if d is not None:
+            self._watch.append((self.robot.time, d))
+        t0 = self._watch[0][0] if self._watch else self.robot.time
+        if self._watch and d is not None:
+            moved = d - float(np.median([v for _, v in self._watch[:3]]))
+            self.feedback_message = f"watching the leaf: it moved {moved * 1000:+.0f} mm"
+            if moved > self.WATCH_MOVED:
+                # A closer swings it shut; the hand is on the wrong face to stop it.
+                return self._fail(f"the leaf swings shut when let go ({moved * 100:.0f} cm away from the hand in "
+                                  f"{self.robot.time - t0:.1f} s): holding a pull door open from its doorway face "
+                                  f"is not implemented")
+        if self.robot.time - t0 < self.WATCH_S:
+            return Status.RUNNING
+        if len(self._watch) < 3:
+            return self._fail("cannot see the leaf from the hand after letting go (no depth)")
+        self.event(f"the leaf stays open when let go (moved {moved * 1000:+.0f} mm in {self.WATCH_S:.1f} s): "
+                   f"driving through the doorway")
+        self.robot.command_arm_home()
+        self._t_home = self.robot.time
+        self._phase = "homing"
+        return Status.RUNNING
+
+    def _update_homing(self) -> Status:
+        q = self.robot.joint_state()
+        if self.robot.time - self._t_home < self.HOME_S and float(np.max(np.abs(q.velocity))) > 0.02 \
+                or self.robot.time - self._t_home < 0.5:
+            self.feedback_message = "arm to home"
+            return Status.RUNNING
+        odom = self.robot.odometry()
+        s_entry = -(self.width + self.robot.dims.base_radius + self.ENTRY_MARGIN)
+        s0 = min(self._s(odom.xy), s_entry)
+        path = np.vstack([odom.xy, self._line_path(s0, self._goal_s())])
+        self._follower = PathFollower(path, goal_yaw=self._heading, v_max=self.speed, omega_max=0.4,
+                                      pos_tol=0.03, yaw_tol=np.deg2rad(5.0))
+        self._phase = "driving"
+        return Status.RUNNING
+
+    def _update_driving(self, odom) -> Status:
+        v, omega, done = self._follower.command(odom)
+        self.robot.command_base(v, omega)
+        s = self._s(odom.xy)
+        self.feedback_message = f"driving through the doorway, {self._goal_s() - s:.2f} m to go"
+        if done or s >= self._goal_s() - 0.03:
+            self.robot.command_base(0.0, 0.0)
+            self.event(f"through the doorway: the base's centre {s:.2f} m past the door's plane")
+            return Status.SUCCESS
+        return Status.RUNNING
 
     def _fail(self, text: str) -> Status:
         self.robot.command_base(0.0, 0.0)
@@ -222,6 +350,16 @@ class PassThrough(RobotBehaviour):
             return self._update_holding(odom)
         if self._phase == "clearing":
             return self._update_clearing()
+        if self._phase == "feeling":
+            return self._update_feeling()
+        if self._phase == "releasing":
+            return self._update_releasing()
+        if self._phase == "watching":
+            return self._update_watching()
+        if self._phase == "homing":
+            return self._update_homing()
+        if self._phase == "driving":
+            return self._update_driving(odom)
         return self._fail(f"unknown phase {self._phase!r}")
 
     def _update_holding(self, odom) -> Status:

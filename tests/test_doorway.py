@@ -21,10 +21,20 @@ def test_a_push_door_with_a_closer_is_held_open_while_the_base_passes():
     assert out["peak_force_n"] <= 80.0
 
 
-def test_a_pull_door_is_not_passed_and_the_reason_says_so_with_the_door_held_open():
+def test_a_pull_door_that_stays_open_is_let_go_and_passed():
+    out = run_mission(PASS_TREE, door=DoorSpec(opens="pull", closer=0.0))
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["passed_through"] is True
+    assert out["base_contact_ticks"] == 0
+    assert out["clearance_min_m"] > 0.03
+    assert out["door_angle_deg"] > 85.0  # it stayed where the robot let it go
+
+
+def test_a_pull_door_whose_closer_pulls_it_shut_is_felt_and_not_let_go():
+    # 3 N m/rad x 1.6 rad against 6 N m of hinge friction stays when let go; 4 N m/rad against 0.5 does not
     out = run_mission(PASS_TREE, door=DoorSpec(opens="pull", closer=4.0))
     assert out["status"] == "FAILURE"
-    assert "passing a pull door is not implemented" in out["reason"]
+    assert "towards closing (a closer)" in out["reason"]
     assert out["passed_through"] is False
     assert out["base_contact_ticks"] == 0
     assert out["door_angle_deg"] > 85.0  # still held

@@ -17,14 +17,23 @@ thick) and the latch jamb, heading along ``u``.
   closer cannot swing the leaf onto the base. The hand lets go once the whole base is out
   of the leaf's swing (the disc of the door's width about the hinge, plus ``margin``);
   the leaf may then close behind the robot.
-* Pull door: not implemented. The arm holds the leaf's outer face, on the robot's side of
-  the doorway: the base cannot pass while holding it, and let go, a closer swings it shut
-  across the base's way. FAILURE, naming it, with the door still held open.
+* Pull door: the leaf stands on the robot's side, the hand on the lever of its outer face
+  (the face turned away from the doorway). The hand first feels the leaf: it eases it
+  ``FEEL_EASE`` m towards closing over ``FEEL_S`` s and averages the wrist force along that
+  way (a leaf that closes by itself keeps pulling; one the hinge's friction holds has to be
+  pushed). Over ``FEEL_N`` the leaf has a closer that would swing it shut across the base's
+  way once let go: FAILURE, naming it, with the door held open (holding a pull door from its
+  doorway face while the base passes is not implemented). Otherwise the hand lets go, backs
+  ``WATCH_BACKOFF`` m off the face and watches it with the wrist camera for ``WATCH_S`` s (the
+  median depth of a patch at the image's centre, along the hand's approach axis): a face that
+  moves ``WATCH_MOVED`` m away is a leaf swinging shut (FAILURE, naming it). A leaf that stays:
+  the arm goes home and the base drives onto the doorway's line outside the leaf's swing,
+  then along it through the gap, with nothing held.
 
 SUCCESS when the base's centre is ``past`` m (plus half its length) beyond the door's
 plane and out of the leaf's swing, the door let go; FAILURE, after letting go, when the
-hand force passes ``force_limit`` while holding or the hand falls ``max_hand_error`` m off
-its hold (the arm cannot reach), or on ``timeout``.
+hand force passes ``force_limit`` while holding (push) or the hand falls ``max_hand_error``
+m off its hold (the arm cannot reach), or on ``timeout``.
 """
 
 from __future__ import annotations
@@ -45,6 +54,15 @@ from .base import RobotBehaviour, Status, parameter
 def _unit(v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=float)[:2]
     return v / np.linalg.norm(v)
+
+
+def _base_pose(odom) -> np.ndarray:
+    """T_world_base (4x4) from odometry."""
+    T = np.eye(4)
+    c, s = math.cos(odom.yaw), math.sin(odom.yaw)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:2, 3] = odom.xy
+    return T
 
 
 class HoldDoor:
@@ -128,6 +146,9 @@ class PassThrough(RobotBehaviour):
     WATCH_PATCH_PX = 30  # half-size (px) of the image patch the leaf's face is watched in
     WATCH_S = 1.5  # s the leaf is watched after letting go
     WATCH_MOVED = 0.01  # m the face may move away from the hand in that time and count as staying
+    HOME_AHEAD = 0.8  # m ahead of the base's centre the hand is at home (0.31 m past the front, 1.2 m up)
+    HOME_MARGIN = 0.15  # m
+    MAX_BACK = 1.0  # m the base backs away at most before the arm goes home
     HOME_S = 8.0  # s the arm is given to reach home
     ENTRY_MARGIN = 0.1  # m: the base turns onto the doorway's line this far outside the leaf's swing
 
@@ -249,7 +270,9 @@ class PassThrough(RobotBehaviour):
         T = self._T_feel.copy()
         T[:2, 3] += self._t_close * min(self.FEEL_EASE, self.FEEL_EASE * elapsed / self.FEEL_S)
         self.robot.command_hand(T)
-        f = float(np.asarray(self.robot.wrench().force_world)[:2] @ self._t_close)
+        force = np.asarray(self.robot.wrench().force_world, dtype=float)
+        self.peak_force_n = max(self.peak_force_n or 0.0, float(np.linalg.norm(force[:2])))  # horizontal: no weight
+        f = float(force[:2] @ self._t_close)
         self._feel.append(f if elapsed >= self.FEEL_S / 2 else math.nan)
         if elapsed < self.FEEL_S:
             self.feedback_message = "feeling whether the leaf pulls towards closing"
@@ -299,9 +322,34 @@ class PassThrough(RobotBehaviour):
             return self._fail("cannot see the leaf from the hand after letting go (no depth)")
         self.event(f"the leaf stays open when let go (moved {moved * 1000:+.0f} mm in {self.WATCH_S:.1f} s): "
                    f"driving through the doorway")
-        self.robot.command_arm_home()
-        self._t_home = self.robot.time
-        self._phase = "homing"
+        # The arm's way home sweeps the space in front of the base, where the leaf stands
+        # (it swung two leaves of 20 random pull doors 20 deg shut): the base first backs
+        # straight away, the hand carried with it, until home is clear of the leaf's swing.
+        odom = self.robot.odometry()
+        self._T_base_hand = np.linalg.inv(_base_pose(odom)) @ self.robot.hand_pose_commanded()
+        self._back_from = odom.xy
+        self._phase = "backing"
+        return Status.RUNNING
+
+    def _home_clear(self, odom) -> bool:
+        """Whether the hand, where it is carried now and at home (``HOME_AHEAD`` m ahead of
+        the base's centre), is outside the leaf's swing (the disc of the door's width about
+        the hinge) by ``HOME_MARGIN``: the arm's way home then passes the leaf's free edge."""
+        ahead = odom.xy + self.HOME_AHEAD * np.array([math.cos(odom.yaw), math.sin(odom.yaw)])
+        hand = (_base_pose(odom) @ self._T_base_hand)[:2, 3]
+        return min(float(np.linalg.norm(p - self.hinge)) for p in (ahead, hand)) > self.width + self.HOME_MARGIN
+
+    def _update_backing(self, odom) -> Status:
+        backed = float(np.linalg.norm(odom.xy - self._back_from))
+        if self._home_clear(odom) or backed > self.MAX_BACK:
+            self.robot.command_base(0.0, 0.0)
+            self.robot.command_arm_home()
+            self._t_home = self.robot.time
+            self._phase = "homing"
+            return Status.RUNNING
+        self.robot.command_hand(_base_pose(odom) @ self._T_base_hand)
+        self.robot.command_base(-0.1, 0.0)  # command_hand halts the base; the base command follows it
+        self.feedback_message = f"backing away from the leaf, {backed:.2f} m"
         return Status.RUNNING
 
     def _update_homing(self) -> Status:
@@ -356,6 +404,8 @@ class PassThrough(RobotBehaviour):
             return self._update_releasing()
         if self._phase == "watching":
             return self._update_watching()
+        if self._phase == "backing":
+            return self._update_backing(odom)
         if self._phase == "homing":
             return self._update_homing()
         if self._phase == "driving":

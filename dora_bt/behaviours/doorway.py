@@ -149,6 +149,8 @@ class PassThrough(RobotBehaviour):
     HOME_AHEAD = 0.8  # m ahead of the base's centre the hand is at home (0.31 m past the front, 1.2 m up)
     HOME_MARGIN = 0.15  # m
     MAX_BACK = 1.0  # m the base backs away at most before the arm goes home
+    TUCK_HAND = (0.4, 0.0, 1.55)  # m, base frame: the hand over the arm's base, the links folded over the base
+    MIN_ROOM = 0.02  # m beside the robot on either side in the gap, at least
     HOME_S = 8.0  # s the arm is given to reach home
     ENTRY_MARGIN = 0.1  # m: the base turns onto the doorway's line this far outside the leaf's swing
 
@@ -358,22 +360,60 @@ class PassThrough(RobotBehaviour):
                 or self.robot.time - self._t_home < 0.5:
             self.feedback_message = "arm to home"
             return Status.RUNNING
+        # Home, the upper arm and forearm stand out up to 15 cm beside the base (its boxes):
+        # raise the hand over the arm's base, which folds the links over the base's top.
         odom = self.robot.odometry()
+        T = self.robot.hand_pose_commanded()
+        T[:3, 3] = (_base_pose(odom) @ np.array([*self.TUCK_HAND, 1.0]))[:3]
+        self._T_base_hand = np.linalg.inv(_base_pose(odom)) @ T
+        self.robot.command_hand(T)
+        self._t_home = self.robot.time
+        self._phase = "tucking"
+        return Status.RUNNING
+
+    def _robot_extent(self, odom) -> tuple[float, float]:
+        """(right, left): the base's and the arm's extent (m) to either side of the base's
+        centre line, from the robot's own collision boxes (right negative)."""
+        c, s = math.cos(odom.yaw), math.sin(odom.yaw)
+        left = np.array([-s, c])
+        lateral = [(np.asarray(box)[:, :2] - odom.xy) @ left for box in self.robot.body_boxes().values()]
+        return float(min(v.min() for v in lateral)), float(max(v.max() for v in lateral))
+
+    def _update_tucking(self, odom) -> Status:
+        q = self.robot.joint_state()
+        if self.robot.time - self._t_home < self.HOME_S and float(np.max(np.abs(q.velocity))) > 0.02 \
+                or self.robot.time - self._t_home < 1.0:
+            self.feedback_message = "folding the arm over the base"
+            return Status.RUNNING
+        right, left = self._robot_extent(odom)
+        # Driving along u, the base's left is u turned +90 deg: lat along it or against it.
+        sense = float(np.array([-self.u[1], self.u[0]]) @ self.lat)
+        lo, hi = sorted((sense * right, sense * left))
+        gap_lo, gap_hi = self.THICKNESS, self.width + self.JAMB_GAP
+        room = ((gap_hi - gap_lo) - (hi - lo)) / 2
+        if room < self.MIN_ROOM:
+            return self._fail(f"doorway too narrow for the robot as it stands: the gap beside the leaf is "
+                              f"{(gap_hi - gap_lo) * 100:.0f} cm, the base and the folded arm {(hi - lo) * 100:.0f} cm")
+        centre = (gap_lo + gap_hi) / 2 - (lo + hi) / 2
+        self.line_point = self.hinge + self.lat * centre
         s_entry = -(self.width + self.robot.dims.base_radius + self.ENTRY_MARGIN)
         s0 = min(self._s(odom.xy), s_entry)
         path = np.vstack([odom.xy, self._line_path(s0, self._goal_s())])
         self._follower = PathFollower(path, goal_yaw=self._heading, v_max=self.speed, omega_max=0.4,
                                       pos_tol=0.03, yaw_tol=np.deg2rad(5.0))
         self._phase = "driving"
+        self.event(f"through the doorway with nothing held: {room * 100:.0f} cm beside the robot on either side")
         return Status.RUNNING
 
     def _update_driving(self, odom) -> Status:
+        self.robot.command_hand(_base_pose(odom) @ self._T_base_hand)  # the folded arm carried with the base
         v, omega, done = self._follower.command(odom)
         self.robot.command_base(v, omega)
         s = self._s(odom.xy)
         self.feedback_message = f"driving through the doorway, {self._goal_s() - s:.2f} m to go"
         if done or s >= self._goal_s() - 0.03:
             self.robot.command_base(0.0, 0.0)
+            self.robot.command_arm_home()
             self.event(f"through the doorway: the base's centre {s:.2f} m past the door's plane")
             return Status.SUCCESS
         return Status.RUNNING
@@ -408,6 +448,8 @@ class PassThrough(RobotBehaviour):
             return self._update_backing(odom)
         if self._phase == "homing":
             return self._update_homing()
+        if self._phase == "tucking":
+            return self._update_tucking(odom)
         if self._phase == "driving":
             return self._update_driving(odom)
         return self._fail(f"unknown phase {self._phase!r}")

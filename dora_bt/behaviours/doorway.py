@@ -65,6 +65,21 @@ def _base_pose(odom) -> np.ndarray:
     return T
 
 
+class CarryHand:
+    """A hand controller (run in the robot's 100 Hz loop) that carries the hand with the
+    base: its goal is ``T_base_hand`` (4x4, the base's frame, from odometry), which the
+    behaviour may change (the robot's set-point moves there within the hand's speed
+    limits). The arm-only IK keeps the arm's links off the door leaves meanwhile."""
+
+    avoid_collisions = True
+
+    def __init__(self, robot, T_base_hand: np.ndarray):
+        self.robot, self.T_base_hand = robot, np.array(T_base_hand, dtype=float)
+
+    def update(self, t: float, T_world_hand: np.ndarray, wrench, dt: float):
+        return _base_pose(self.robot.odometry()) @ self.T_base_hand, False
+
+
 class HoldDoor:
     """A hand controller (:class:`dora_bt.interface.HandController`, run in the robot's
     100 Hz loop) that holds the hand where it is and gives way to the force on it: the
@@ -146,12 +161,11 @@ class PassThrough(RobotBehaviour):
     WATCH_PATCH_PX = 30  # half-size (px) of the image patch the leaf's face is watched in
     WATCH_S = 1.5  # s the leaf is watched after letting go
     WATCH_MOVED = 0.01  # m the face may move away from the hand in that time and count as staying
-    HOME_AHEAD = 0.8  # m ahead of the base's centre the hand is at home (0.31 m past the front, 1.2 m up)
     HOME_MARGIN = 0.15  # m
     MAX_BACK = 1.0  # m the base backs away at most before the arm goes home
     TUCK_HAND = (0.4, 0.0, 1.55)  # m, base frame: the hand over the arm's base, the links folded over the base
     MIN_ROOM = 0.02  # m beside the robot on either side in the gap, at least
-    HOME_S = 8.0  # s the arm is given to reach home
+    HOME_S = 8.0  # s the arm is given to fold
     ENTRY_MARGIN = 0.1  # m: the base turns onto the doorway's line this far outside the leaf's swing
 
     def __init__(self, name: str, **kwargs):
@@ -324,51 +338,43 @@ class PassThrough(RobotBehaviour):
             return self._fail("cannot see the leaf from the hand after letting go (no depth)")
         self.event(f"the leaf stays open when let go (moved {moved * 1000:+.0f} mm in {self.WATCH_S:.1f} s): "
                    f"driving through the doorway")
-        # The arm's way home sweeps the space in front of the base, where the leaf stands
-        # (it swung two leaves of 20 random pull doors 20 deg shut): the base first backs
-        # straight away, the hand carried with it, until home is clear of the leaf's swing.
+        # The arm's way home swept the space in front of the base, where the leaf stands (it
+        # swung 3 of 21 random pull leaves 13-20 deg shut, into the base's way): the base backs
+        # straight away, the hand carried with it, until the hand and the folded arm's hand
+        # (TUCK_HAND) are outside the leaf's swing; the arm then folds with its links kept off
+        # the leaf (CarryHand), and stays so while the base drives through.
         odom = self.robot.odometry()
-        self._T_base_hand = np.linalg.inv(_base_pose(odom)) @ self.robot.hand_pose_commanded()
+        self._carry = CarryHand(self.robot, np.linalg.inv(_base_pose(odom)) @ self.robot.hand_pose_commanded())
+        self.robot.run_hand_controller(self._carry)
         self._back_from = odom.xy
         self._phase = "backing"
         return Status.RUNNING
 
-    def _home_clear(self, odom) -> bool:
-        """Whether the hand, where it is carried now and at home (``HOME_AHEAD`` m ahead of
-        the base's centre), is outside the leaf's swing (the disc of the door's width about
-        the hinge) by ``HOME_MARGIN``: the arm's way home then passes the leaf's free edge."""
-        ahead = odom.xy + self.HOME_AHEAD * np.array([math.cos(odom.yaw), math.sin(odom.yaw)])
-        hand = (_base_pose(odom) @ self._T_base_hand)[:2, 3]
-        return min(float(np.linalg.norm(p - self.hinge)) for p in (ahead, hand)) > self.width + self.HOME_MARGIN
+    def _clear_of_swing(self, odom) -> bool:
+        """Whether the hand, where it is carried now and folded (``TUCK_HAND``), is outside
+        the leaf's swing (the disc of the door's width about the hinge) by ``HOME_MARGIN``."""
+        T_wb = _base_pose(odom)
+        tucked = (T_wb @ np.array([*self.TUCK_HAND, 1.0]))[:2]
+        hand = (T_wb @ self._carry.T_base_hand)[:2, 3]
+        return min(float(np.linalg.norm(p - self.hinge)) for p in (tucked, hand)) > self.width + self.HOME_MARGIN
 
     def _update_backing(self, odom) -> Status:
         backed = float(np.linalg.norm(odom.xy - self._back_from))
-        if self._home_clear(odom) or backed > self.MAX_BACK:
+        if self._clear_of_swing(odom) or backed > self.MAX_BACK:
             self.robot.command_base(0.0, 0.0)
-            self.robot.command_arm_home()
+            # Folded: the hand over the arm's base, approach forward, the fingers' axis down
+            # (home's hand, raised): the links fold over the base's top. At home the upper arm
+            # and forearm stood up to 15 cm beside the base (its boxes), and swung a 0.75 m
+            # leaf shut onto it.
+            T = np.eye(4)
+            T[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+            T[:3, 3] = self.TUCK_HAND
+            self._carry.T_base_hand = T
             self._t_home = self.robot.time
-            self._phase = "homing"
+            self._phase = "tucking"
             return Status.RUNNING
-        self.robot.command_hand(_base_pose(odom) @ self._T_base_hand)
-        self.robot.command_base(-0.1, 0.0)  # command_hand halts the base; the base command follows it
+        self.robot.command_base(-0.1, 0.0)
         self.feedback_message = f"backing away from the leaf, {backed:.2f} m"
-        return Status.RUNNING
-
-    def _update_homing(self) -> Status:
-        q = self.robot.joint_state()
-        if self.robot.time - self._t_home < self.HOME_S and float(np.max(np.abs(q.velocity))) > 0.02 \
-                or self.robot.time - self._t_home < 0.5:
-            self.feedback_message = "arm to home"
-            return Status.RUNNING
-        # Home, the upper arm and forearm stand out up to 15 cm beside the base (its boxes):
-        # raise the hand over the arm's base, which folds the links over the base's top.
-        odom = self.robot.odometry()
-        T = self.robot.hand_pose_commanded()
-        T[:3, 3] = (_base_pose(odom) @ np.array([*self.TUCK_HAND, 1.0]))[:3]
-        self._T_base_hand = np.linalg.inv(_base_pose(odom)) @ T
-        self.robot.command_hand(T)
-        self._t_home = self.robot.time
-        self._phase = "tucking"
         return Status.RUNNING
 
     def _robot_extent(self, odom) -> tuple[float, float]:
@@ -380,10 +386,13 @@ class PassThrough(RobotBehaviour):
         return float(min(v.min() for v in lateral)), float(max(v.max() for v in lateral))
 
     def _update_tucking(self, odom) -> Status:
+        goal = _base_pose(odom) @ self._carry.T_base_hand
+        off = float(np.linalg.norm(self.robot.hand_pose()[:3, 3] - goal[:3, 3]))
         q = self.robot.joint_state()
-        if self.robot.time - self._t_home < self.HOME_S and float(np.max(np.abs(q.velocity))) > 0.02 \
-                or self.robot.time - self._t_home < 1.0:
-            self.feedback_message = "folding the arm over the base"
+        # (The fold is near the arm's reach: the hand stops some 8 cm short of it.)
+        moving = float(np.max(np.abs(q.velocity))) > 0.02 or self.robot.time - self._t_home < 1.0
+        if self.robot.time - self._t_home < self.HOME_S and (off > 0.02 and moving or off > 0.15):
+            self.feedback_message = f"folding the arm over the base, {off * 100:.0f} cm to go"
             return Status.RUNNING
         right, left = self._robot_extent(odom)
         # Driving along u, the base's left is u turned +90 deg: lat along it or against it.
@@ -406,13 +415,13 @@ class PassThrough(RobotBehaviour):
         return Status.RUNNING
 
     def _update_driving(self, odom) -> Status:
-        self.robot.command_hand(_base_pose(odom) @ self._T_base_hand)  # the folded arm carried with the base
         v, omega, done = self._follower.command(odom)
         self.robot.command_base(v, omega)
         s = self._s(odom.xy)
         self.feedback_message = f"driving through the doorway, {self._goal_s() - s:.2f} m to go"
         if done or s >= self._goal_s() - 0.03:
             self.robot.command_base(0.0, 0.0)
+            self.robot.run_hand_controller(None)
             self.robot.command_arm_home()
             self.event(f"through the doorway: the base's centre {s:.2f} m past the door's plane")
             return Status.SUCCESS
@@ -446,8 +455,6 @@ class PassThrough(RobotBehaviour):
             return self._update_watching()
         if self._phase == "backing":
             return self._update_backing(odom)
-        if self._phase == "homing":
-            return self._update_homing()
         if self._phase == "tucking":
             return self._update_tucking(odom)
         if self._phase == "driving":

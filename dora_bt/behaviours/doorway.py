@@ -26,9 +26,14 @@ thick) and the latch jamb, heading along ``u``.
   doorway face while the base passes is not implemented). Otherwise the hand lets go, backs
   ``WATCH_BACKOFF`` m off the face and watches it with the wrist camera for ``WATCH_S`` s (the
   median depth of a patch at the image's centre, along the hand's approach axis): a face that
-  moves ``WATCH_MOVED`` m away is a leaf swinging shut (FAILURE, naming it). A leaf that stays:
-  the arm goes home and the base drives onto the doorway's line outside the leaf's swing,
-  then along it through the gap, with nothing held.
+  moves ``WATCH_MOVED`` m away is a leaf swinging shut (FAILURE, naming it). A leaf that stays
+  is passed with nothing held: the base backs straight away, the hand carried with it
+  (:class:`CarryHand`), until the hand and the folded arm's hand (``TUCK_HAND``) are outside
+  the leaf's swing by ``HOME_MARGIN``; the arm folds over the base (its links kept off the
+  leaf by the arm-only IK; a joint-space move home swept the leaf shut); the line through
+  the gap is centred on the base's and the folded arm's extent (the robot's own collision
+  boxes: :meth:`dora_bt.interface.Robot.body_boxes`), and the base drives onto it outside
+  the leaf's swing and along it through the doorway.
 
 SUCCESS when the base's centre is ``past`` m (plus half its length) beyond the door's
 plane and out of the leaf's swing, the door let go; FAILURE, after letting go, when the

@@ -153,7 +153,7 @@ class PassThrough(RobotBehaviour):
         "speed": parameter(float, 0.1, "base speed through the doorway (m/s)"),
         "force_limit": parameter(float, 80.0, "let go and fail above this hand force while holding the door (N)"),
         "max_hand_error": parameter(float, 0.05, "fail when the hand is this far from its hold (m)"),
-        "timeout": parameter(float, 60.0, "give up after this long (s of robot time)"),
+        "timeout": parameter(float, 90.0, "give up after this long (s of robot time; a pull door let go takes some 40-50 s)"),
     }
     OUTPUT_PORTS: dict = {}
 

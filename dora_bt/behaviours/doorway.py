@@ -167,7 +167,8 @@ class PassThrough(RobotBehaviour):
     WATCH_S = 1.5  # s the leaf is watched after letting go
     WATCH_MOVED = 0.01  # m the face may move away from the hand in that time and count as staying
     HOME_MARGIN = 0.15  # m
-    MAX_BACK = 1.0  # m the base backs away at most before the arm goes home
+    MAX_BACK = 1.0  # m the base backs away at most before the arm folds
+    BACK_LOOK = 0.15  # m behind the base's rear edge the map must be free to back on
     TUCK_HAND = (0.4, 0.0, 1.55)  # m, base frame: the hand over the arm's base, the links folded over the base
     MIN_ROOM = 0.02  # m beside the robot on either side in the gap, at least
     HOME_S = 8.0  # s the arm is given to fold
@@ -363,9 +364,25 @@ class PassThrough(RobotBehaviour):
         hand = (T_wb @ self._carry.T_base_hand)[:2, 3]
         return min(float(np.linalg.norm(p - self.hinge)) for p in (tucked, hand)) > self.width + self.HOME_MARGIN
 
+    def _room_behind(self, odom) -> bool:
+        """Whether the static map is free ``BACK_LOOK`` m behind the base's rear edge, across
+        its width (the base has no scanner at its rear)."""
+        grid = self.robot.static_map()
+        back = -np.array([math.cos(odom.yaw), math.sin(odom.yaw)])
+        side = np.array([-back[1], back[0]])
+        rear = odom.xy + back * (self.base_length / 2 + self.BACK_LOOK)
+        for k in np.linspace(-0.5, 0.5, 5):
+            i, j = grid.cell_of(rear + side * k * self.base_width)
+            if not (0 <= i < grid.occupied.shape[0] and 0 <= j < grid.occupied.shape[1]) or grid.occupied[i, j]:
+                return False
+        return True
+
     def _update_backing(self, odom) -> Status:
         backed = float(np.linalg.norm(odom.xy - self._back_from))
-        if self._clear_of_swing(odom) or backed > self.MAX_BACK:
+        blocked = not self._room_behind(odom)
+        if blocked:
+            self.event(f"no room behind the base on the map after {backed:.2f} m: folding the arm here")
+        if self._clear_of_swing(odom) or backed > self.MAX_BACK or blocked:
             self.robot.command_base(0.0, 0.0)
             # Folded: the hand over the arm's base, approach forward, the fingers' axis down
             # (home's hand, raised): the links fold over the base's top. At home the upper arm

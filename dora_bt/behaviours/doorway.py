@@ -17,14 +17,28 @@ thick) and the latch jamb, heading along ``u``.
   closer cannot swing the leaf onto the base. The hand lets go once the whole base is out
   of the leaf's swing (the disc of the door's width about the hinge, plus ``margin``);
   the leaf may then close behind the robot.
-* Pull door: not implemented. The arm holds the leaf's outer face, on the robot's side of
-  the doorway: the base cannot pass while holding it, and let go, a closer swings it shut
-  across the base's way. FAILURE, naming it, with the door still held open.
+* Pull door: the leaf stands on the robot's side, the hand on the lever of its outer face
+  (the face turned away from the doorway). The hand first feels the leaf: it eases it
+  ``FEEL_EASE`` m towards closing over ``FEEL_S`` s and averages the wrist force along that
+  way (a leaf that closes by itself keeps pulling; one the hinge's friction holds has to be
+  pushed). Over ``FEEL_N`` the leaf has a closer that would swing it shut across the base's
+  way once let go: FAILURE, naming it, with the door held open (holding a pull door from its
+  doorway face while the base passes is not implemented). Otherwise the hand lets go, backs
+  ``WATCH_BACKOFF`` m off the face and watches it with the wrist camera for ``WATCH_S`` s (the
+  median depth of a patch at the image's centre, along the hand's approach axis): a face that
+  moves ``WATCH_MOVED`` m away is a leaf swinging shut (FAILURE, naming it). A leaf that stays
+  is passed with nothing held: the base backs straight away, the hand carried with it
+  (:class:`CarryHand`), until the hand and the folded arm's hand (``TUCK_HAND``) are outside
+  the leaf's swing by ``HOME_MARGIN``; the arm folds over the base (its links kept off the
+  leaf by the arm-only IK; a joint-space move home swept the leaf shut); the line through
+  the gap is centred on the base's and the folded arm's extent (the robot's own collision
+  boxes: :meth:`dora_bt.interface.Robot.body_boxes`), and the base drives onto it outside
+  the leaf's swing and along it through the doorway.
 
 SUCCESS when the base's centre is ``past`` m (plus half its length) beyond the door's
 plane and out of the leaf's swing, the door let go; FAILURE, after letting go, when the
-hand force passes ``force_limit`` while holding or the hand falls ``max_hand_error`` m off
-its hold (the arm cannot reach), or on ``timeout``.
+hand force passes ``force_limit`` while holding (push) or the hand falls ``max_hand_error``
+m off its hold (the arm cannot reach), or on ``timeout``.
 """
 
 from __future__ import annotations
@@ -45,6 +59,30 @@ from .base import RobotBehaviour, Status, parameter
 def _unit(v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=float)[:2]
     return v / np.linalg.norm(v)
+
+
+def _base_pose(odom) -> np.ndarray:
+    """T_world_base (4x4) from odometry."""
+    T = np.eye(4)
+    c, s = math.cos(odom.yaw), math.sin(odom.yaw)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:2, 3] = odom.xy
+    return T
+
+
+class CarryHand:
+    """A hand controller (run in the robot's 100 Hz loop) that carries the hand with the
+    base: its goal is ``T_base_hand`` (4x4, the base's frame, from odometry), which the
+    behaviour may change (the robot's set-point moves there within the hand's speed
+    limits). The arm-only IK keeps the arm's links off the door leaves meanwhile."""
+
+    avoid_collisions = True
+
+    def __init__(self, robot, T_base_hand: np.ndarray):
+        self.robot, self.T_base_hand = robot, np.array(T_base_hand, dtype=float)
+
+    def update(self, t: float, T_world_hand: np.ndarray, wrench, dt: float):
+        return _base_pose(self.robot.odometry()) @ self.T_base_hand, False
 
 
 class HoldDoor:
@@ -115,12 +153,26 @@ class PassThrough(RobotBehaviour):
         "speed": parameter(float, 0.1, "base speed through the doorway (m/s)"),
         "force_limit": parameter(float, 80.0, "let go and fail above this hand force while holding the door (N)"),
         "max_hand_error": parameter(float, 0.05, "fail when the hand is this far from its hold (m)"),
-        "timeout": parameter(float, 60.0, "give up after this long (s of robot time)"),
+        "timeout": parameter(float, 90.0, "give up after this long (s of robot time; a pull door let go takes some 40-50 s)"),
     }
     OUTPUT_PORTS: dict = {}
 
     THICKNESS = 0.05  # m, taken for the leaf (DoorSpec's range reaches 0.06)
     JAMB_GAP = 0.01  # m, the leaf's gap to the jamb
+    FEEL_S = 1.0  # s the held lever is felt for before letting go of a pull door
+    FEEL_EASE = 0.015  # m the hand eases the leaf towards closing meanwhile
+    FEEL_N = 3.0  # N towards closing above which the leaf is taken to swing shut when let go (F/T bias <= 2 N)
+    WATCH_BACKOFF = 0.3  # m the hand backs off a pulled leaf's face: the depth camera's range starts at 0.2 m
+    WATCH_PATCH_PX = 30  # half-size (px) of the image patch the leaf's face is watched in
+    WATCH_S = 1.5  # s the leaf is watched after letting go
+    WATCH_MOVED = 0.01  # m the face may move away from the hand in that time and count as staying
+    HOME_MARGIN = 0.15  # m
+    MAX_BACK = 1.0  # m the base backs away at most before the arm folds
+    BACK_LOOK = 0.15  # m behind the base's rear edge the map must be free to back on
+    TUCK_HAND = (0.4, 0.0, 1.55)  # m, base frame: the hand over the arm's base, the links folded over the base
+    MIN_ROOM = 0.02  # m beside the robot on either side in the gap, at least
+    HOME_S = 8.0  # s the arm is given to fold
+    ENTRY_MARGIN = 0.1  # m: the base turns onto the doorway's line this far outside the leaf's swing
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
@@ -195,12 +247,207 @@ class PassThrough(RobotBehaviour):
             self.event(f"push door: holding it open while the base drives {s_goal - self._s(odom.xy):.2f} m "
                        f"through the doorway, out of the leaf's swing")
         else:
-            # The arm holds the outer face of a pulled leaf, which stands on the robot's side:
-            # the base cannot pass while holding it, and let go, a closer swings it shut
-            # across the base's way (8 of 9 random pull doors have one).
-            self._phase, self._error = "failed", ("passing a pull door is not implemented (the arm holds its outer "
-                                                  "face; let go, a closer would swing it shut across the base's way): "
-                                                  "the door is held open")
+            # The leaf stands on the robot's side; the hand holds the lever on its outer face.
+            # First feel whether the leaf pulls the hand towards closing (a closer).
+            self._feel = []
+            self._phase = "feeling"
+            self._t_phase = self.robot.time
+
+
+    # -- pull door -----------------------------------------------------------------
+    def _face_depth(self) -> float | None:
+        """The median distance (m) along the hand's approach axis from the wrist camera to
+        what the camera sees in a patch at its image's centre (the leaf's outer face, the
+        lever below the patch); None with too few valid depth pixels."""
+        frame = self.robot.rgbd()
+        h, w = frame.depth.shape
+        mask = np.zeros((h, w), dtype=bool)
+        r = self.WATCH_PATCH_PX
+        mask[h // 2 - r:h // 2 + r, w // 2 - r:w // 2 + r] = True
+        points = frame.points_world(mask)
+        if len(points) < r * r:
+            return None
+        return float(np.median((points - self._T_watch[:3, 3]) @ self._T_watch[:3, 2]))
+
+    def _closing_direction(self) -> np.ndarray:
+        """Unit, horizontal (x-y): the way the hand on the leaf moves as the leaf closes,
+        from the hand's bearing about the measured hinge."""
+        p = self.robot.hand_pose()[:3, 3][:2]
+        radial = _unit(p - self.hinge)
+        perp = np.array([-radial[1], radial[0]])
+        closed = self.hinge + self.lat * float(np.linalg.norm(p - self.hinge))
+        return perp if float(perp @ (closed - p)) >= 0 else -perp
+
+    def _update_feeling(self) -> Status:
+        """Feel the leaf through the held lever: ease the hand ``FEEL_EASE`` m the way the
+        leaf closes, slowly, and average the wrist force along that way (horizontal: the
+        gripper's weight does not enter it) over the second half. A leaf that closes by
+        itself keeps pulling the hand; one its hinge's friction holds must be pushed, and
+        the force drops or turns. (Held still, the hand carries the closer's whole torque,
+        friction or not: a 3 N m/rad closer under 6 N m of friction read 5 N.)"""
+        if not self._feel:
+            self._t_close = self._closing_direction()
+            self._T_feel = self.robot.hand_pose_commanded()
+        elapsed = self.robot.time - self._t_phase
+        T = self._T_feel.copy()
+        T[:2, 3] += self._t_close * min(self.FEEL_EASE, self.FEEL_EASE * elapsed / self.FEEL_S)
+        self.robot.command_hand(T)
+        force = np.asarray(self.robot.wrench().force_world, dtype=float)
+        self.peak_force_n = max(self.peak_force_n or 0.0, float(np.linalg.norm(force[:2])))  # horizontal: no weight
+        f = float(force[:2] @ self._t_close)
+        self._feel.append(f if elapsed >= self.FEEL_S / 2 else math.nan)
+        if elapsed < self.FEEL_S:
+            self.feedback_message = "feeling whether the leaf pulls towards closing"
+            return Status.RUNNING
+        self._feel = [f for f in self._feel if not math.isnan(f)] or [math.inf]
+        pull = float(np.mean(self._feel))
+        if pull > self.FEEL_N:
+            self.robot.command_hand(self._T_feel)  # back to where the opening left it
+            return self._fail(f"the leaf pulls the hand {pull:.0f} N towards closing (a closer): passing a pull "
+                              f"door that swings shut needs it held from its doorway face, which is not "
+                              f"implemented; the door is held open")
+        self._release = skills.Release(backoff=self.WATCH_BACKOFF)
+        self._release.start(self.robot)
+        self._phase = "releasing"
+        self.event(f"pull door: the leaf pulls the hand {pull:+.1f} N towards closing; letting go of the handle, "
+                   f"to watch whether it stays open")
+        return Status.RUNNING
+
+    def _update_releasing(self) -> Status:
+        result = self._release.poll(self.robot)
+        if result.status == skills.RUNNING:
+            self.feedback_message = "letting go of the handle"
+            return Status.RUNNING
+        if result.status == skills.FAILURE:
+            return self._fail(f"could not let go of the handle: {result.message}")
+        self._T_watch = self.robot.hand_pose()
+        self._watch: list[tuple[float, float]] = []
+        self._phase = "watching"
+        return Status.RUNNING
+
+    def _update_watching(self) -> Status:
+        d = self._face_depth()
+        if d is not None:
+            self._watch.append((self.robot.time, d))
+        t0 = self._watch[0][0] if self._watch else self.robot.time
+        if self._watch and d is not None:
+            moved = d - float(np.median([v for _, v in self._watch[:3]]))
+            self.feedback_message = f"watching the leaf: it moved {moved * 1000:+.0f} mm"
+            if moved > self.WATCH_MOVED:
+                # A closer swings it shut; the hand is on the wrong face to stop it.
+                return self._fail(f"the leaf swings shut when let go ({moved * 100:.0f} cm away from the hand in "
+                                  f"{self.robot.time - t0:.1f} s): holding a pull door open from its doorway face "
+                                  f"is not implemented")
+        if self.robot.time - t0 < self.WATCH_S:
+            return Status.RUNNING
+        if len(self._watch) < 3:
+            return self._fail("cannot see the leaf from the hand after letting go (no depth)")
+        self.event(f"the leaf stays open when let go (moved {moved * 1000:+.0f} mm in {self.WATCH_S:.1f} s): "
+                   f"driving through the doorway")
+        # The arm's way home swept the space in front of the base, where the leaf stands (it
+        # swung 3 of 21 random pull leaves 13-20 deg shut, into the base's way): the base backs
+        # straight away, the hand carried with it, until the hand and the folded arm's hand
+        # (TUCK_HAND) are outside the leaf's swing; the arm then folds with its links kept off
+        # the leaf (CarryHand), and stays so while the base drives through.
+        odom = self.robot.odometry()
+        self._carry = CarryHand(self.robot, np.linalg.inv(_base_pose(odom)) @ self.robot.hand_pose_commanded())
+        self.robot.run_hand_controller(self._carry)
+        self._back_from = odom.xy
+        self._phase = "backing"
+        return Status.RUNNING
+
+    def _clear_of_swing(self, odom) -> bool:
+        """Whether the hand, where it is carried now and folded (``TUCK_HAND``), is outside
+        the leaf's swing (the disc of the door's width about the hinge) by ``HOME_MARGIN``."""
+        T_wb = _base_pose(odom)
+        tucked = (T_wb @ np.array([*self.TUCK_HAND, 1.0]))[:2]
+        hand = (T_wb @ self._carry.T_base_hand)[:2, 3]
+        return min(float(np.linalg.norm(p - self.hinge)) for p in (tucked, hand)) > self.width + self.HOME_MARGIN
+
+    def _room_behind(self, odom) -> bool:
+        """Whether the static map is free ``BACK_LOOK`` m behind the base's rear edge, across
+        its width (the base has no scanner at its rear)."""
+        grid = self.robot.static_map()
+        back = -np.array([math.cos(odom.yaw), math.sin(odom.yaw)])
+        side = np.array([-back[1], back[0]])
+        rear = odom.xy + back * (self.base_length / 2 + self.BACK_LOOK)
+        for k in np.linspace(-0.5, 0.5, 5):
+            i, j = grid.cell_of(rear + side * k * self.base_width)
+            if not (0 <= i < grid.occupied.shape[0] and 0 <= j < grid.occupied.shape[1]) or grid.occupied[i, j]:
+                return False
+        return True
+
+    def _update_backing(self, odom) -> Status:
+        backed = float(np.linalg.norm(odom.xy - self._back_from))
+        blocked = not self._room_behind(odom)
+        if blocked:
+            self.event(f"no room behind the base on the map after {backed:.2f} m: folding the arm here")
+        if self._clear_of_swing(odom) or backed > self.MAX_BACK or blocked:
+            self.robot.command_base(0.0, 0.0)
+            # Folded: the hand over the arm's base, approach forward, the fingers' axis down
+            # (home's hand, raised): the links fold over the base's top. At home the upper arm
+            # and forearm stood up to 15 cm beside the base (its boxes), and swung a 0.75 m
+            # leaf shut onto it.
+            T = np.eye(4)
+            T[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+            T[:3, 3] = self.TUCK_HAND
+            self._carry.T_base_hand = T
+            self._t_home = self.robot.time
+            self._phase = "tucking"
+            return Status.RUNNING
+        self.robot.command_base(-0.1, 0.0)
+        self.feedback_message = f"backing away from the leaf, {backed:.2f} m"
+        return Status.RUNNING
+
+    def _robot_extent(self, odom) -> tuple[float, float]:
+        """(right, left): the base's and the arm's extent (m) to either side of the base's
+        centre line, from the robot's own collision boxes (right negative)."""
+        c, s = math.cos(odom.yaw), math.sin(odom.yaw)
+        left = np.array([-s, c])
+        lateral = [(np.asarray(box)[:, :2] - odom.xy) @ left for box in self.robot.body_boxes().values()]
+        return float(min(v.min() for v in lateral)), float(max(v.max() for v in lateral))
+
+    def _update_tucking(self, odom) -> Status:
+        goal = _base_pose(odom) @ self._carry.T_base_hand
+        off = float(np.linalg.norm(self.robot.hand_pose()[:3, 3] - goal[:3, 3]))
+        q = self.robot.joint_state()
+        # (The fold is near the arm's reach: the hand stops some 8 cm short of it.)
+        moving = float(np.max(np.abs(q.velocity))) > 0.02 or self.robot.time - self._t_home < 1.0
+        if self.robot.time - self._t_home < self.HOME_S and (off > 0.02 and moving or off > 0.15):
+            self.feedback_message = f"folding the arm over the base, {off * 100:.0f} cm to go"
+            return Status.RUNNING
+        right, left = self._robot_extent(odom)
+        # Driving along u, the base's left is u turned +90 deg: lat along it or against it.
+        sense = float(np.array([-self.u[1], self.u[0]]) @ self.lat)
+        lo, hi = sorted((sense * right, sense * left))
+        gap_lo, gap_hi = self.THICKNESS, self.width + self.JAMB_GAP
+        room = ((gap_hi - gap_lo) - (hi - lo)) / 2
+        if room < self.MIN_ROOM:
+            return self._fail(f"doorway too narrow for the robot as it stands: the gap beside the leaf is "
+                              f"{(gap_hi - gap_lo) * 100:.0f} cm, the base and the folded arm {(hi - lo) * 100:.0f} cm")
+        centre = (gap_lo + gap_hi) / 2 - (lo + hi) / 2
+        self.line_point = self.hinge + self.lat * centre
+        s_entry = -(self.width + self.robot.dims.base_radius + self.ENTRY_MARGIN)
+        s0 = min(self._s(odom.xy), s_entry)
+        path = np.vstack([odom.xy, self._line_path(s0, self._goal_s())])
+        self._follower = PathFollower(path, goal_yaw=self._heading, v_max=self.speed, omega_max=0.4,
+                                      pos_tol=0.03, yaw_tol=np.deg2rad(5.0))
+        self._phase = "driving"
+        self.event(f"through the doorway with nothing held: {room * 100:.0f} cm beside the robot on either side")
+        return Status.RUNNING
+
+    def _update_driving(self, odom) -> Status:
+        v, omega, done = self._follower.command(odom)
+        self.robot.command_base(v, omega)
+        s = self._s(odom.xy)
+        self.feedback_message = f"driving through the doorway, {self._goal_s() - s:.2f} m to go"
+        if done or s >= self._goal_s() - 0.03:
+            self.robot.command_base(0.0, 0.0)
+            self.robot.run_hand_controller(None)
+            self.robot.command_arm_home()
+            self.event(f"through the doorway: the base's centre {s:.2f} m past the door's plane")
+            return Status.SUCCESS
+        return Status.RUNNING
 
     def _fail(self, text: str) -> Status:
         self.robot.command_base(0.0, 0.0)
@@ -222,6 +469,18 @@ class PassThrough(RobotBehaviour):
             return self._update_holding(odom)
         if self._phase == "clearing":
             return self._update_clearing()
+        if self._phase == "feeling":
+            return self._update_feeling()
+        if self._phase == "releasing":
+            return self._update_releasing()
+        if self._phase == "watching":
+            return self._update_watching()
+        if self._phase == "backing":
+            return self._update_backing(odom)
+        if self._phase == "tucking":
+            return self._update_tucking(odom)
+        if self._phase == "driving":
+            return self._update_driving(odom)
         return self._fail(f"unknown phase {self._phase!r}")
 
     def _update_holding(self, odom) -> Status:

@@ -388,6 +388,25 @@ LEAF_MEETS_ROBOT = {
 }
 
 
+# Fault-campaign episodes whose force readings once fooled the opening's reflexes.
+FORCE_READING_CASES = {
+    # a 36 N spike that dipped |F| (one sample down, the next back up, then flat) read as an
+    # impact: the base stopped for good and the arm-only pull met the force limit at 69 deg
+    "spike-dip-is-no-impact": "--seed 3332035599 --start=2.049856212496002,1.8860330254187039,"
+    "-2.0883113109264766 --door width=0.8266490805842162 --door height=2.1829090251974694 "
+    "--door thickness=0.04759416514338091 --door mass=48.18337992403348 --door hinge=right --door opens=pull "
+    "--door handle_height=1.12576181746626 --door handle_length=0.10889015711384989 "
+    "--door damping=45.191216766529124 --door friction=5.346254129718292 --door closer=4.806527811884273 "
+    "--door release_angle=0.6239950907197845 --door lever_stiffness=2.281330420402847 "
+    "--fault ft_spikes:rate=2.499193758755812,magnitude=36.199317845546254,start=18.04025292175026",
+}
+
+
+@pytest.mark.parametrize("case", sorted(FORCE_READING_CASES))
+def test_the_opening_tells_a_sensor_spike_from_an_impact(case, capsys):
+    assert _mission(FORCE_READING_CASES[case], capsys)["peak_force_n"] <= 88.0
+
+
 @pytest.mark.parametrize("case", sorted(LEAF_MEETS_ROBOT))
 def test_a_pulled_leaf_stops_short_of_the_robots_body(case, capsys):
     status, words, args = LEAF_MEETS_ROBOT[case]

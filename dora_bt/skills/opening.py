@@ -172,8 +172,12 @@ class _OpenLaw(ForceLaw):
         # the arm and the base are still carrying when it does.
         scale = self._scale = min(force_governor(f_norm, 0.9 * self.skill.force_limit, margin=0.4), self._scale + dt)
         rise2 = sample.rise + sample.rise_before
-        if sample.rise_before > 10.0 and rise2 > self.REFLEX_RISE and not self._arm_only:
+        if sample.rise > 10.0 and sample.rise_before > 10.0 and rise2 > self.REFLEX_RISE and not self._arm_only:
             # Two samples up, one after the other (a spike of the sensor is one sample): an impact.
+            # Each of the two, not their sum: a spike that dips |F| is one sample down and the
+            # next up by as much, then flat, and read as an impact it stopped the base for good
+            # (the pull then went on arm only and met the force limit at 69 deg: ft_spikes
+            # episode 75 of a fault campaign, 87.7 N).
             # An impact (the leaf met something): the set-point runs a few mm ahead of the
             # hand, and that lag alone would add ~100 N. Pull it back to where the hand is.
             # A base backing away (whole-body) would keep loading the grasp: stop it; the

@@ -94,6 +94,34 @@ def test_a_closed_leaf_seen_through_turned_odometry_is_not_ajar(dora_world):
     assert seen.opens is None  # its hinge or its free edge stays off / on the wall: no side
 
 
+def test_a_closed_leaf_is_measured_against_the_wall_the_laser_sees_in_the_same_frame(dora_world):
+    """Odometry turned about the hinge itself (6 deg; wheel slip on the drive up): the hinge
+    stays on the map's wall and the free edge stands 9 cm off it, so against the map the
+    closed leaf reads ajar and is opened to 84 deg (wheel-slip episodes 81 and 153 of a fault
+    campaign, 89.8 and 87.6 deg by the truth). The laser's returns, taken in the same drifted
+    frame, show the wall turned with it: the leaf lies in it."""
+    import dataclasses
+
+    from dora_bt.perception.ajar import AJAR_DEG
+
+    world, ajar = _measure(dora_world, DoorSpec(), 47, Start(distance=2.5, lateral=-0.4))
+    door = ajar.door
+    assert ajar.angle_deg < AJAR_DEG
+    yaw = math.radians(6.0)
+    c, s = math.cos(yaw), math.sin(yaw)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    o = np.asarray(door.edges[door.hinge_index], dtype=float)
+    turn = lambda p: o + R @ (np.asarray(p) - o)  # noqa: E731
+    drifted = dataclasses.replace(door, center=turn(door.center), normal=R @ door.normal,
+                                  edges=np.array([turn(e) for e in door.edges]), hinge_point=turn(door.hinge_point),
+                                  camera_position=turn(door.camera_position))
+    scan = world.robot.scan().points_world()
+    scan = np.array([turn([x, y, 0.0])[:2] for x, y in scan])
+    grid = world.robot.static_map()
+    assert measure_ajar(drifted, grid).angle_deg == pytest.approx(6.0, abs=2.0)  # the map's wall: "ajar"
+    assert measure_ajar(drifted, grid, scan_xy=scan).angle_deg < AJAR_DEG
+
+
 # --- A push door too far open to grasp: pushed open by its leaf (PushLeaf) ----------------
 
 from dora_bt.behaviours.perception import DetectHandle, ajar_plan  # noqa: E402

@@ -407,6 +407,33 @@ def test_the_opening_tells_a_sensor_spike_from_an_impact(case, capsys):
     assert _mission(FORCE_READING_CASES[case], capsys)["peak_force_n"] <= 88.0
 
 
+# Wheel-slip episodes of a fault campaign (seed 21) that ended SUCCESS short of 90 deg: the odometry
+# had turned 6-7 deg on the drive up, the closed leaf read 4-6 deg ajar against the map's wall,
+# and AdaptiveOpen stopped at 84-86 deg of sweep (89.8 and 87.6 deg by the truth).
+CLOSED_LEAF_THROUGH_DRIFT = {
+    "wheel-slip-81": "--seed 1737179177 --start=2.623485386296221,-0.6276282981993324,-1.6636193374077122 "
+    "--door width=0.8885807512126649 --door height=2.116373649523078 --door thickness=0.039945566630246926 "
+    "--door mass=36.73639947729234 --door hinge=right --door opens=pull --door handle_height=1.0456469493385954 "
+    "--door handle_length=0.13074275941680358 --door damping=16.37261008213773 --door friction=8.25533344981418 "
+    "--door closer=3.839620248293527 --door release_angle=0.18304973150272044 "
+    "--door lever_stiffness=0.7331699546527626 --fault wheel_slip:drift=0.0440491482468369,yaw_drift=0.024004772197492818",
+    "wheel-slip-153": "--seed 682017336 --start=4.474032791251409,-1.9612458737981573,-1.934338698765697 "
+    "--door width=0.7187247488090858 --door height=2.2992097533634688 --door thickness=0.053201949552374464 "
+    "--door mass=30.6729136853405 --door hinge=right --door opens=pull --door handle_height=1.042944625194716 "
+    "--door handle_length=0.15395643370764311 --door damping=39.215411821040014 --door friction=4.075032649670179 "
+    "--door closer=3.710140257656298 --door release_angle=0.5915478172984208 --door lever_stiffness=3.656857069878581 "
+    "--fault wheel_slip:drift=0.03004088534322513,yaw_drift=0.029561356823777384",
+}
+
+
+@pytest.mark.parametrize("case", sorted(CLOSED_LEAF_THROUGH_DRIFT))
+def test_a_closed_door_seen_through_drifted_odometry_is_opened_to_90_deg(case, capsys):
+    out = _run(CLOSED_LEAF_THROUGH_DRIFT[case], capsys)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["max_door_angle_deg"] >= 90.0
+    assert out["peak_force_n"] <= 88.0
+
+
 @pytest.mark.parametrize("case", sorted(LEAF_MEETS_ROBOT))
 def test_a_pulled_leaf_stops_short_of_the_robots_body(case, capsys):
     status, words, args = LEAF_MEETS_ROBOT[case]

@@ -333,7 +333,9 @@ class DetectHandle(_FrameCollector):
             self.event(self.feedback_message)
             return Status.FAILURE
         initial_angle, by = 0.0, "handle"
-        ajar = measure_ajar(door, self.robot.static_map())
+        # Against the wall as the laser sees it now (the frame the leaf was measured in): the
+        # map's wall alone made a closed leaf seen through drifted odometry read ajar.
+        ajar = measure_ajar(door, self.robot.static_map(), scan_xy=self.robot.scan().points_world())
         if ajar is not None and ajar.angle_deg > self.AJAR_DEG and ajar.opens is None:
             # Turned from the map's wall, but not about a hinge in it (or by too little to
             # tell which way): the robot's frame has turned (wheel slip), not the door.

@@ -53,6 +53,48 @@ def wall_near(grid, point, radius: float = 1.2, min_cells: int = 10) -> WallLine
     return WallLine(point=c, direction=vecs[:, 1], cells=len(near))
 
 
+def wall_in_scan(points_xy: np.ndarray, wall: WallLine, hinge_xy: np.ndarray, width: float, band: float = 0.5,
+                 reach: float = 3.5, tolerance: float = 0.03, min_points: int = 15) -> WallLine | None:
+    """The wall the robot's laser scan shows (``points_xy``, (N, 2), the robot's world frame)
+    where the map shows ``wall``: the line through most returns within ``band`` m of the map's
+    wall line (room for its odometry's drift) and ``reach`` m of the door's hinge, leaving
+    out the doorway and whatever stands in it (within ``width`` + 0.15 m of the hinge: the
+    leaf, open or not); None where fewer than ``min_points`` returns lie on one line.
+
+    The map's wall is where the wall *is*; this one is where the robot's odometry sees it,
+    in the frame the leaf was measured in. Wheels that slipped turn and shift the one
+    against the other (6 deg and 20 cm after a drive, in a wheel-slip episode of a fault
+    campaign), and a closed leaf measured against the map then read 4-6 deg ajar."""
+    p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    h = np.asarray(hinge_xy, dtype=float)[:2]
+    d = wall.direction / np.linalg.norm(wall.direction)
+    m = np.array([-d[1], d[0]])
+    r = np.linalg.norm(p - h, axis=1)
+    p = p[(np.abs((p - wall.point) @ m) < band) & (r < reach) & (r > width + 0.15)]
+    if len(p) < min_points:
+        return None
+    # RANSAC over pairs of returns (seeded: the same scan gives the same wall), then the
+    # inliers' principal direction.
+    rng = np.random.default_rng(0)
+    best = None
+    for _ in range(100):
+        i, j = rng.choice(len(p), 2, replace=False)
+        u = p[j] - p[i]
+        n = float(np.linalg.norm(u))
+        if n < 0.2:
+            continue
+        normal = np.array([-u[1], u[0]]) / n
+        inliers = np.abs((p - p[i]) @ normal) < tolerance
+        if best is None or inliers.sum() > best.sum():
+            best = inliers
+    if best is None or best.sum() < min_points:
+        return None
+    q = p[best]
+    c = q.mean(axis=0)
+    _, vecs = np.linalg.eigh((q - c).T @ (q - c))
+    return WallLine(point=c, direction=vecs[:, 1], cells=int(best.sum()))
+
+
 def leaf_turn_deg(door: DoorEstimate, wall: WallLine) -> float:
     """Degrees between the measured leaf and the wall (0: in the wall's plane)."""
     n = np.asarray(door.normal, dtype=float)[:2]
@@ -86,20 +128,24 @@ class Ajar:
 
 
 def measure_ajar(door: DoorEstimate, grid, side_margin: float = 0.08, hinge_margin: float = 0.15,
-                 thickness: float = EstimatorConfig.thickness_prior) -> Ajar | None:
+                 thickness: float = EstimatorConfig.thickness_prior, scan_xy: np.ndarray | None = None) -> Ajar | None:
     """How far ``door`` (measured with its handle, so that its hinge edge is known) stands
     open from the wall the map ``grid`` shows at its hinge; None where the map shows no
     wall there or the hinge edge is unknown. The free edge must stand ``side_margin`` m
     off the wall's centre line (beyond half a wall's thickness), and the hinge edge within
     ``hinge_margin`` m of it, for the side to count.
     ``thickness``: the leaf's, between its faces (a push door's hinge point lies on the far
-    one)."""
+    one). ``scan_xy``: the robot's laser returns (N, 2), taken where the leaf was measured:
+    the wall is then the map's wall as the scan shows it (:func:`wall_in_scan`, in the
+    leaf's frame, whatever the odometry's drift), the map's own where the scan shows none."""
     if door.hinge_index is None or not np.all(np.isfinite(door.camera_position)):
         return None
     hinge, free = door.edges[door.hinge_index], door.edges[1 - door.hinge_index]
     wall = wall_near(grid, hinge)
     if wall is None:
         return None
+    if scan_xy is not None:
+        wall = wall_in_scan(scan_xy, wall, hinge, door.width) or wall
     angle = leaf_turn_deg(door, wall)
     m = np.array([-wall.direction[1], wall.direction[0]])  # the wall's normal in x-y
     if float((door.camera_position[:2] - wall.point) @ m) < 0:

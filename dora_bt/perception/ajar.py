@@ -35,6 +35,7 @@ class WallLine:
     point: np.ndarray
     direction: np.ndarray
     cells: int
+    half_thickness: float = 0.0  # m: the cells' farthest centre from the line, plus half a cell
 
 
 def wall_near(grid, point, radius: float = 1.2, min_cells: int = 10) -> WallLine | None:
@@ -50,16 +51,20 @@ def wall_near(grid, point, radius: float = 1.2, min_cells: int = 10) -> WallLine
     c = near.mean(axis=0)
     q = near - c
     _, vecs = np.linalg.eigh(q.T @ q)
-    return WallLine(point=c, direction=vecs[:, 1], cells=len(near))
+    half = float(np.max(np.abs(q @ vecs[:, 0]))) + grid.resolution / 2
+    return WallLine(point=c, direction=vecs[:, 1], cells=len(near), half_thickness=half)
 
 
-def wall_in_scan(points_xy: np.ndarray, wall: WallLine, hinge_xy: np.ndarray, width: float, band: float = 0.5,
-                 reach: float = 3.5, tolerance: float = 0.03, min_points: int = 15) -> WallLine | None:
+def wall_in_scan(points_xy: np.ndarray, wall: WallLine, hinge_xy: np.ndarray, width: float, viewer_xy: np.ndarray,
+                 band: float = 0.5, reach: float = 3.5, tolerance: float = 0.03,
+                 min_points: int = 15) -> WallLine | None:
     """The wall the robot's laser scan shows (``points_xy``, (N, 2), the robot's world frame)
     where the map shows ``wall``: the line through most returns within ``band`` m of the map's
     wall line (room for its odometry's drift) and ``reach`` m of the door's hinge, leaving
     out the doorway and whatever stands in it (within ``width`` + 0.15 m of the hinge: the
-    leaf, open or not); None where fewer than ``min_points`` returns lie on one line.
+    leaf, open or not); None where fewer than ``min_points`` returns lie on one line. The
+    scan sees the wall's face towards ``viewer_xy`` (the scanner): the line returned is moved
+    back by the map wall's half thickness, to its centre line as the map's is.
 
     The map's wall is where the wall *is*; this one is where the robot's odometry sees it,
     in the frame the leaf was measured in. Wheels that slipped turn and shift the one
@@ -92,7 +97,9 @@ def wall_in_scan(points_xy: np.ndarray, wall: WallLine, hinge_xy: np.ndarray, wi
     q = p[best]
     c = q.mean(axis=0)
     _, vecs = np.linalg.eigh((q - c).T @ (q - c))
-    return WallLine(point=c, direction=vecs[:, 1], cells=int(best.sum()))
+    n = vecs[:, 0] if float((np.asarray(viewer_xy, dtype=float)[:2] - c) @ vecs[:, 0]) < 0 else -vecs[:, 0]
+    return WallLine(point=c + wall.half_thickness * n, direction=vecs[:, 1], cells=int(best.sum()),
+                    half_thickness=wall.half_thickness)
 
 
 def leaf_turn_deg(door: DoorEstimate, wall: WallLine) -> float:
@@ -145,7 +152,7 @@ def measure_ajar(door: DoorEstimate, grid, side_margin: float = 0.08, hinge_marg
     if wall is None:
         return None
     if scan_xy is not None:
-        wall = wall_in_scan(scan_xy, wall, hinge, door.width) or wall
+        wall = wall_in_scan(scan_xy, wall, hinge, door.width, door.camera_position) or wall
     angle = leaf_turn_deg(door, wall)
     m = np.array([-wall.direction[1], wall.direction[0]])  # the wall's normal in x-y
     if float((door.camera_position[:2] - wall.point) @ m) < 0:

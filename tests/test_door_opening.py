@@ -186,6 +186,16 @@ UNLATCH_CASES = {
     "--door friction=6.3637 --door closer=4.3137 --door release_angle=0.5805 --door lever_stiffness=2.0175 "
     "--look wall=0.8883,0.8500,0.8136 --look casing=0.8803,0.9806,0.5054 --look leaf=0.2572,0.5180,0.3295 "
     "--look handle=0.6176,0.2323,0.3386 --noise depth_k=0.0052",
+    # commit 47396d0's fault campaign (seed 5), episode 25: half of the depth dropped out, the bar
+    # was seen from afar as 6 of its 17 cm, and the press, turning the hand about a spindle 3 cm
+    # from the grasp, turned the real lever to 32 deg of its 37 (74 deg as meant) and gave up
+    "bar-seen-in-part-from-afar": "--seed 3183589518 --start=2.6493524355636024,1.8049000735305163,"
+    "-1.8740257006877112 --door width=1.1097831648793046 --door height=2.021160017226942 "
+    "--door thickness=0.040721094168495 --door mass=34.47235641870897 --door hinge=right --door opens=push "
+    "--door handle_height=0.9553552056441177 --door handle_length=0.16999111839621794 "
+    "--door damping=8.246690137585633 --door friction=7.123673328060047 --door closer=5.3133909036924845 "
+    "--door release_angle=0.6517752306758875 --door lever_stiffness=3.125733816049625 "
+    "--fault depth_dropout:rate=0.47472107350001325",
 }
 
 
@@ -386,6 +396,52 @@ LEAF_MEETS_ROBOT = {
         "--door release_angle=0.4561425416242473 --door lever_stiffness=1.6987087409242376 "
         "--fault path_obstacle:at=2.346509920811705,distance=1.5181962967057432"),
 }
+
+
+# Fault-campaign episodes whose force readings once fooled the opening's reflexes.
+FORCE_READING_CASES = {
+    # a 36 N spike that dipped |F| (one sample down, the next back up, then flat) read as an
+    # impact: the base stopped for good and the arm-only pull met the force limit at 69 deg
+    "spike-dip-is-no-impact": "--seed 3332035599 --start=2.049856212496002,1.8860330254187039,"
+    "-2.0883113109264766 --door width=0.8266490805842162 --door height=2.1829090251974694 "
+    "--door thickness=0.04759416514338091 --door mass=48.18337992403348 --door hinge=right --door opens=pull "
+    "--door handle_height=1.12576181746626 --door handle_length=0.10889015711384989 "
+    "--door damping=45.191216766529124 --door friction=5.346254129718292 --door closer=4.806527811884273 "
+    "--door release_angle=0.6239950907197845 --door lever_stiffness=2.281330420402847 "
+    "--fault ft_spikes:rate=2.499193758755812,magnitude=36.199317845546254,start=18.04025292175026",
+}
+
+
+@pytest.mark.parametrize("case", sorted(FORCE_READING_CASES))
+def test_the_opening_tells_a_sensor_spike_from_an_impact(case, capsys):
+    assert _mission(FORCE_READING_CASES[case], capsys)["peak_force_n"] <= 88.0
+
+
+# Wheel-slip episodes of a fault campaign (seed 21) that ended SUCCESS short of 90 deg: the odometry
+# had turned 6-7 deg on the drive up, the closed leaf read 4-6 deg ajar against the map's wall,
+# and AdaptiveOpen stopped at 84-86 deg of sweep (89.8 and 87.6 deg by the truth).
+CLOSED_LEAF_THROUGH_DRIFT = {
+    "wheel-slip-81": "--seed 1737179177 --start=2.623485386296221,-0.6276282981993324,-1.6636193374077122 "
+    "--door width=0.8885807512126649 --door height=2.116373649523078 --door thickness=0.039945566630246926 "
+    "--door mass=36.73639947729234 --door hinge=right --door opens=pull --door handle_height=1.0456469493385954 "
+    "--door handle_length=0.13074275941680358 --door damping=16.37261008213773 --door friction=8.25533344981418 "
+    "--door closer=3.839620248293527 --door release_angle=0.18304973150272044 "
+    "--door lever_stiffness=0.7331699546527626 --fault wheel_slip:drift=0.0440491482468369,yaw_drift=0.024004772197492818",
+    "wheel-slip-153": "--seed 682017336 --start=4.474032791251409,-1.9612458737981573,-1.934338698765697 "
+    "--door width=0.7187247488090858 --door height=2.2992097533634688 --door thickness=0.053201949552374464 "
+    "--door mass=30.6729136853405 --door hinge=right --door opens=pull --door handle_height=1.042944625194716 "
+    "--door handle_length=0.15395643370764311 --door damping=39.215411821040014 --door friction=4.075032649670179 "
+    "--door closer=3.710140257656298 --door release_angle=0.5915478172984208 --door lever_stiffness=3.656857069878581 "
+    "--fault wheel_slip:drift=0.03004088534322513,yaw_drift=0.029561356823777384",
+}
+
+
+@pytest.mark.parametrize("case", sorted(CLOSED_LEAF_THROUGH_DRIFT))
+def test_a_closed_door_seen_through_drifted_odometry_is_opened_to_90_deg(case, capsys):
+    out = _run(CLOSED_LEAF_THROUGH_DRIFT[case], capsys)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["max_door_angle_deg"] >= 90.0
+    assert out["peak_force_n"] <= 88.0
 
 
 @pytest.mark.parametrize("case", sorted(LEAF_MEETS_ROBOT))

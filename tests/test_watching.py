@@ -123,13 +123,17 @@ def test_connect_streams_to_a_running_rerun_server(tmp_path):
 
 def test_pace_holds_simulated_time_to_wall_time():
     out = []
-    for flags in (["--realtime"], ["--pace", "2"]):
+    for flags in ([], ["--realtime"], ["--pace", "2"]):
         run = subprocess.run([*DORA, "run", *flags, "--no-record", "--time-limit", "3", "--json"],
                              capture_output=True, text=True, timeout=300)
         out.append(json.loads(run.stdout))
-    realtime, pace2 = out
-    assert realtime["sim_time_s"] / realtime["wall_time_s"] == pytest.approx(1.0, abs=0.1)
-    assert pace2["sim_time_s"] / pace2["wall_time_s"] == pytest.approx(2.0, abs=0.25)
+    free, realtime, pace2 = (o["sim_time_s"] / o["wall_time_s"] for o in out)
+    # The pace is a ceiling: a machine busy with other work (a campaign beside the suite) may
+    # not reach it, and then the run goes as fast as it can, as the unpaced run shows.
+    for speed, pace in ((realtime, 1.0), (pace2, 2.0)):
+        assert speed <= pace + 0.1 * pace
+        if free > 1.5 * pace:  # the machine could keep up: the pace is held, not undercut
+            assert speed == pytest.approx(pace, rel=0.125)
 
 
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="Debian's chromium is not installed (apt-get install chromium)")

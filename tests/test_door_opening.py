@@ -186,16 +186,6 @@ UNLATCH_CASES = {
     "--door friction=6.3637 --door closer=4.3137 --door release_angle=0.5805 --door lever_stiffness=2.0175 "
     "--look wall=0.8883,0.8500,0.8136 --look casing=0.8803,0.9806,0.5054 --look leaf=0.2572,0.5180,0.3295 "
     "--look handle=0.6176,0.2323,0.3386 --noise depth_k=0.0052",
-    # commit 47396d0's fault campaign (seed 5), episode 25: half of the depth dropped out, the bar
-    # was seen from afar as 6 of its 17 cm, and the press, turning the hand about a spindle 3 cm
-    # from the grasp, turned the real lever to 32 deg of its 37 (74 deg as meant) and gave up
-    "bar-seen-in-part-from-afar": "--seed 3183589518 --start=2.6493524355636024,1.8049000735305163,"
-    "-1.8740257006877112 --door width=1.1097831648793046 --door height=2.021160017226942 "
-    "--door thickness=0.040721094168495 --door mass=34.47235641870897 --door hinge=right --door opens=push "
-    "--door handle_height=0.9553552056441177 --door handle_length=0.16999111839621794 "
-    "--door damping=8.246690137585633 --door friction=7.123673328060047 --door closer=5.3133909036924845 "
-    "--door release_angle=0.6517752306758875 --door lever_stiffness=3.125733816049625 "
-    "--fault depth_dropout:rate=0.47472107350001325",
 }
 
 

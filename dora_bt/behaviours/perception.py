@@ -414,7 +414,6 @@ class LookAtHandle(RobotBehaviour):
         "corrected": PortInformation(data_type=DoorTarget, required=False, description="target, with the lever as seen close up"),
     }
     PULL_APPLY_M = 0.015  # m: a pull door's target moves only when the lever is this far off (drift)
-    LONGER_FRAC, LONGER_M = 1.5, 0.04  # a bar this much longer close up was seen in part from afar
 
     def initialise(self) -> None:
         from .. import skills
@@ -525,13 +524,7 @@ class LookAtHandle(RobotBehaviour):
         # stay as measured from afar. Taken from the close, oblique view of the pull
         # stand-off, they made 5 of the first 131 clean pulls trip the force limit near
         # 80 deg, which open with the target merely moved.
-        # A bar seen much longer close up than from afar was seen in part from afar (its
-        # depth half missing: depth dropout): the spindle is where the whole bar puts it. The
-        # target from afar put it 3 cm from the grasp on a 17 cm bar, and the press turned the
-        # real lever less than half as far as it meant to (depth-dropout episode 25 of a fault
-        # campaign). A bar cannot look longer than it is; an oblique view shortens it.
-        longer = handle.length > max(self.LONGER_FRAC * t.handle_length, t.handle_length + self.LONGER_M)
-        if t.opens == "pull" and np.linalg.norm(shift) < self.PULL_APPLY_M and not longer:
+        if t.opens == "pull" and np.linalg.norm(shift) < self.PULL_APPLY_M:
             # A pull door's grasp from afar is good (980 of 1000 clean episodes opened); with
             # the look's few mm of correction, 5 of the first 76 failed near 80 deg.
             return self._keep(f"lever close up within {np.linalg.norm(shift) * 1000:.0f} mm of where it was measured "
@@ -539,12 +532,6 @@ class LookAtHandle(RobotBehaviour):
         T = np.eye(4)
         T[:3, 3] = shift
         corrected = t.moved(T)
-        if longer:
-            bar = dataclasses.replace(handle, lever_direction=corrected.lever_dir_world)  # the direction from afar
-            corrected = target_at_handle(bar, corrected.n_open_world, corrected.p_hinge_world, corrected.opens,
-                                         corrected.initial_angle)
-            self.event(f"lever close up {handle.length * 100:.1f} cm long, {t.handle_length * 100:.1f} cm from afar: "
-                       f"the spindle and the grasp from the whole bar")
         self.event(f"lever close up: its middle {shift @ along * 1000:+.0f} mm along the door, "
                    f"{shift[2] * 1000:+.0f} mm up, {shift @ n * 1000:+.0f} mm off the face from where it was "
                    f"measured (seen {handle.length * 100:.1f} cm long, measured {t.handle_length * 100:.1f})")

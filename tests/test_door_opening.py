@@ -407,6 +407,34 @@ def test_the_opening_tells_a_sensor_spike_from_an_impact(case, capsys):
     assert _mission(FORCE_READING_CASES[case], capsys)["peak_force_n"] <= 88.0
 
 
+# Blocked doors of a fault campaign (seed 88) that went over the limit's 10 %: the leaf stopped
+# dead on the obstacle while the hand pulled on (89.7 N: the reflex waited for a second sample),
+# and the pull that came back after the impact reloaded the stopped leaf (89.8 N).
+BLOCKED_CASES = {
+    "first-sample-of-the-impact": "--seed 2449945657 --start=4.124167432834059,0.5080298720370102,"
+    "2.480867548468841 --door width=1.1529393127546814 --door height=2.154718074426638 "
+    "--door thickness=0.04453672664370743 --door mass=27.093340943246467 --door hinge=right --door opens=pull "
+    "--door handle_height=0.9943462413728951 --door handle_length=0.1339314592643237 "
+    "--door damping=28.66908150110467 --door friction=9.727923212465774 --door closer=2.551858294256749 "
+    "--door latch=true --door release_angle=0.3152321047866028 --door lever_stiffness=4.48253433815308 "
+    "--fault blocked_door:angle=43.33994176762431",
+    "back-to-the-stopped-leaf": "--seed 3344860380 --start=4.2446990566794565,1.5677602775674857,"
+    "0.8508575449535258 --door width=0.7090571122847499 --door height=2.059698750267892 "
+    "--door thickness=0.03646425798253855 --door mass=15.381773085081159 --door hinge=left --door opens=pull "
+    "--door handle_height=0.9238563292348045 --door handle_length=0.15207728605940787 "
+    "--door damping=26.432723629256433 --door friction=5.795359787800297 --door closer=0.151376540844671 "
+    "--door latch=true --door release_angle=0.6596761213859272 --door lever_stiffness=4.765847888324456 "
+    "--fault blocked_door:angle=51.152347712251604",
+}
+
+
+@pytest.mark.parametrize("case", sorted(BLOCKED_CASES))
+def test_a_blocked_door_stops_the_pull_within_the_limit(case, capsys):
+    out = _run(BLOCKED_CASES[case], capsys)
+    assert out["status"] == "FAILURE" and "door blocked" in out["reason"], out["reason"]
+    assert out["peak_force_n"] <= 88.0
+
+
 # Wheel-slip episodes of a fault campaign (seed 21) that ended SUCCESS short of 90 deg: the odometry
 # had turned 6-7 deg on the drive up, the closed leaf read 4-6 deg ajar against the map's wall,
 # and AdaptiveOpen stopped at 84-86 deg of sweep (89.8 and 87.6 deg by the truth).

@@ -45,10 +45,19 @@ class OpenTrace:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
 
 
+def _against(jump: np.ndarray, v: np.ndarray, cos_min: float) -> bool:
+    """Whether the force ``jump`` (N) points against the velocity ``v`` to within ``acos(cos_min)``."""
+    n = float(np.linalg.norm(jump)) * float(np.linalg.norm(v))
+    return n > 0.0 and -float(jump @ v) >= cos_min * n
+
+
 class _OpenLaw(ForceLaw):
     """The :class:`dora_bt.world.HandController` run inside the robot's control loop."""
 
     REFLEX_RISE = 25.0  # N over two samples (20 ms): an impact, not the pads' 8-12 N stick-slip
+    BRACE_RISE = 15.0  # N in one sample: perhaps the first of an impact's (see update)
+    IMPACT_CEILING = 0.75  # of the force limit: the governor's after an impact (see update)
+    BRACE_COS = 0.7  # a jump within 45 deg of straight against the hand's way is an impact's
     BACKSET = 0.08  # m, at most, a lever's spindle to the leaf's free edge (60-70 mm on most doors)
     INNER = 0.3  # m, how far inside the hand the leaf is guarded (see _room)
     EDGE_AGREE = 0.05  # m, see __init__
@@ -85,6 +94,8 @@ class _OpenLaw(ForceLaw):
         self._arm_only = False  # after an impact or a stop: the base halts, the arm alone holds the hand
         self._following = False  # arm only since, the base on the follow servo
         self._impact: tuple[float, float, float] | None = None  # (t, door angle deg, rise N) of the last impact
+        self._braced: float | None = None  # the speed scale before a one-sample jump braced the hand
+        self._f_prev = np.zeros(3)  # N, the last tared sample (world)
         # Travel of the hand along its path (m, horizontal): a 90 deg opening sweeps about
         # radius * pi/2 whatever the hinge estimate does; see AdaptiveOpen.
         self.radius0 = float(np.linalg.norm((T_start[:3, 3] - tg.p_hinge_world)[:2]))
@@ -170,8 +181,31 @@ class _OpenLaw(ForceLaw):
         # again and the force would ring around the limit.
         # The governor stops the hand at 90 % of the limit: the rest is headroom for what
         # the arm and the base are still carrying when it does.
-        scale = self._scale = min(force_governor(f_norm, 0.9 * self.skill.force_limit, margin=0.4), self._scale + dt)
+        # After an impact the leaf may stand against whatever stopped it: the hand comes back
+        # to it under a lower ceiling. At 90 % the recovering pull reloaded the stopped leaf
+        # from 32 to 88 N within 0.12 s at a fifth of its speed (blocked_door episode 211).
+        ceiling = (self.IMPACT_CEILING if self._impact is not None else 0.9) * self.skill.force_limit
+        governed = force_governor(f_norm, ceiling, margin=0.4)
+        scale = self._scale = min(governed, self._scale + dt)
         rise2 = sample.rise + sample.rise_before
+        if self._braced is not None and not (sample.rise > 10.0 and sample.rise_before > 10.0):
+            # The jump of one sample was not followed by another: a spike of the sensor.
+            # The speed comes back at once (the lead the brace took regrows in a tick or two).
+            scale = self._scale = max(scale, min(self._braced, governed))
+        self._braced = None
+        jump, self._f_prev = sample.tared_world - self._f_prev, sample.tared_world
+        if sample.rise > self.BRACE_RISE and sample.rise_before <= 10.0 and not self._arm_only \
+                and _against(jump, out.v_ref, self.BRACE_COS):
+            # One sample up by BRACE_RISE or more, after a flat one, and against the hand's way:
+            # the first sample of an impact (or a spike of the sensor that happens to point so).
+            # Brace for the impact: the set-point comes back to where the hand is, for this
+            # tick; the next sample tells which it was (above). Waiting for it cost 30-35 N: a
+            # leaf that met an obstacle behind it peaked at 89.7-89.9 N (fault campaign seed
+            # 88, blocked_door episodes 43, 211 and 271). Not for a jump of any direction: a
+            # brace while the leaf swings loads the grasp by itself (30-45 N for two or three
+            # samples), and braced on every spike of a spike train, pulls peaked 15-26 N higher.
+            self.p_cmd = T_world_hand[:3, 3].copy()
+            self._braced, scale, self._scale = scale, 0.0, 0.0
         if sample.rise > 10.0 and sample.rise_before > 10.0 and rise2 > self.REFLEX_RISE and not self._arm_only:
             # Two samples up, one after the other (a spike of the sensor is one sample): an impact.
             # Each of the two, not their sum: a spike that dips |F| is one sample down and the

@@ -407,7 +407,7 @@ def test_the_opening_tells_a_sensor_spike_from_an_impact(case, capsys):
     assert _mission(FORCE_READING_CASES[case], capsys)["peak_force_n"] <= 88.0
 
 
-# Blocked doors of a fault campaign (seed 88) that went over the limit's 10 %: the leaf stopped
+# Blocked doors of fault campaigns. Two (seed 88) went over the limit's 10 %: the leaf stopped
 # dead on the obstacle while the hand pulled on (89.7 N: the reflex waited for a second sample),
 # and the pull that came back after the impact reloaded the stopped leaf (89.8 N).
 BLOCKED_CASES = {
@@ -425,6 +425,15 @@ BLOCKED_CASES = {
     "--door damping=26.432723629256433 --door friction=5.795359787800297 --door closer=0.151376540844671 "
     "--door latch=true --door release_angle=0.6596761213859272 --door lever_stiffness=4.765847888324456 "
     "--fault blocked_door:angle=51.152347712251604",
+    # the block in a pull door's swing stands in front of the leaf's hinge side, 0.6 m high: the
+    # door's side, cut by it, read crooked and no door was seen (seed 131, episode 31)
+    "a-box-in-front-of-the-leaf": "--seed 2627509174 --start=4.707654043820677,1.9898029883471722,"
+    "1.2667069563788793 --door width=0.8321547802514977 --door height=2.1670436967569664 "
+    "--door thickness=0.039244859594078293 --door mass=17.665983449193654 --door hinge=right --door opens=pull "
+    "--door handle_height=1.1615340954615827 --door handle_length=0.13701300906264843 "
+    "--door damping=6.624825136115059 --door friction=5.4174776903338815 --door closer=0.28121757856138685 "
+    "--door latch=true --door release_angle=0.38728080987044133 --door lever_stiffness=0.4612071744627764 "
+    "--fault blocked_door:angle=50.480584014438676",
 }
 
 

@@ -205,10 +205,17 @@ class GeometricDoorDetector:
             return None
         first = np.argmax(sub, axis=1)[has]
         last = w - 1 - np.argmax(sub[:, ::-1], axis=1)[has]
-        if np.percentile(np.abs(first - np.median(first)), 90) * res > 0.03:
-            return None
-        if np.percentile(np.abs(last - np.median(last)), 90) * res > 0.03:
-            return None
+        # A side is judged on the rows where what lies just beyond it is the wall's plane (the
+        # casing's colour step, the wall): where something stands in front of the leaf (a box
+        # in a pull door's swing) the region ends on it instead, and those rows say nothing
+        # of the side. Where most rows are cut so, all of them count.
+        r_has = rows[has]
+        for side, step in ((first, -1), (last, 1)):
+            cols = np.clip(x + side + step * 2, 0, wr - 1)
+            clear = valid[r_has, cols]
+            ok = side[clear] if clear.mean() >= 0.5 else side
+            if np.percentile(np.abs(ok - np.median(ok)), 90) * res > 0.03:
+                return None
         fill = area / max(valid[y : y + h, x : x + w].sum(), 1)
         if fill < 0.85:
             return None

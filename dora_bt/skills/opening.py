@@ -57,6 +57,10 @@ class _OpenLaw(ForceLaw):
     REFLEX_RISE = 25.0  # N over two samples (20 ms): an impact, not the pads' 8-12 N stick-slip
     BRACE_RISE = 15.0  # N in one sample: perhaps the first of an impact's (see update)
     IMPACT_CEILING = 0.75  # of the force limit: the governor's after an impact (see update)
+    # m: the set-point leads the hand by at most this. The pull's own lead is 1.5-5 mm; a bar
+    # that slid in the fingers left the hand 9 mm behind, and the force rose 48 -> 111 N in
+    # 0.12 s at a fifth of the speed (grasp_slip episode 353 of fault campaign seed 131).
+    LEAD_MAX = 0.006
     BRACE_COS = 0.7  # a jump within 45 deg of straight against the hand's way is an impact's
     BACKSET = 0.08  # m, at most, a lever's spindle to the leaf's free edge (60-70 mm on most doors)
     INNER = 0.3  # m, how far inside the hand the leaf is guarded (see _room)
@@ -253,6 +257,12 @@ class _OpenLaw(ForceLaw):
         if self.T_hold is not None:
             return self.T_hold, whole_body
         self.p_cmd = self.p_cmd + (out.v_ref * scale * room + self._yield(force, dt)) * dt
+        lead = self.p_cmd - T_world_hand[:3, 3]
+        ahead = float(np.linalg.norm(lead))
+        if ahead > self.LEAD_MAX:
+            # A hand that does not follow its set-point is held back by something: the lead it
+            # would run up is force on the grasp once it gives (see LEAD_MAX).
+            self.p_cmd = T_world_hand[:3, 3] + lead * (self.LEAD_MAX / ahead)
         T = _EYE4.copy()
         T[:3, :3] = _rotation(Z_WORLD, out.hand_yaw_world) @ self.R0
         T[:3, 3] = self.p_cmd

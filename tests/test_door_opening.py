@@ -407,7 +407,7 @@ def test_the_opening_tells_a_sensor_spike_from_an_impact(case, capsys):
     assert _mission(FORCE_READING_CASES[case], capsys)["peak_force_n"] <= 88.0
 
 
-# Blocked doors of fault campaigns. Two (seed 88) went over the limit's 10 %: the leaf stopped
+# Blocked doors of fault campaigns. Two pulls (seed 88) went over the limit's 10 %: the leaf stopped
 # dead on the obstacle while the hand pulled on (89.7 N: the reflex waited for a second sample),
 # and the pull that came back after the impact reloaded the stopped leaf (89.8 N).
 BLOCKED_CASES = {
@@ -434,6 +434,15 @@ BLOCKED_CASES = {
     "--door damping=6.624825136115059 --door friction=5.4174776903338815 --door closer=0.28121757856138685 "
     "--door latch=true --door release_angle=0.38728080987044133 --door lever_stiffness=0.4612071744627764 "
     "--fault blocked_door:angle=50.480584014438676",
+    # a push door: the base, following the hand into the doorway, drove on after the leaf had
+    # stopped dead, 90.9 N (seed 151, episode 91)
+    "the-base-halts-behind-a-stopped-push": "--seed 2785724960 --start=3.081819553551052,1.8545862197791276,"
+    "-1.556862935484467 --door width=1.1535581068152694 --door height=2.071456058047593 "
+    "--door thickness=0.04784428599526998 --door mass=24.611144148889554 --door hinge=right --door opens=push "
+    "--door handle_height=1.099566402524588 --door handle_length=0.09422121014692887 "
+    "--door damping=49.7897165356138 --door friction=2.6104472475579166 --door closer=1.529223485915683 "
+    "--door latch=true --door release_angle=0.4717795059658606 --door lever_stiffness=2.1141465349889836 "
+    "--fault blocked_door:angle=29.72752863192318",
 }
 
 

@@ -295,9 +295,15 @@ class _OpenLaw(ForceLaw):
             self.reached = True
             self.t_reached = t
             self._stop(T, None, None, t)
-        if self.skill.base == "follow" or (self._following and scale >= 0.5):
+        follows = self.skill.base == "follow" or self._following
+        # After an impact (or braced for one) the base halts until the speed is back to half:
+        # a push door's base, following the hand into the doorway, drove on after the leaf had
+        # stopped dead on an obstacle behind it and loaded the hand from 31 to 93 N in 40 ms with
+        # its set-point held where the hand was (blocked_door episode 91, fault campaign seed 151).
+        halted = (self._impact is not None or self._braced is not None) and scale < 0.5
+        if follows and not halted and (self.skill.base == "follow" or scale >= 0.5):
             self._follow(T_world_hand)
-        elif self._following:
+        elif follows:
             self.robot.command_base(0.0, 0.0)
         return T, whole_body
 

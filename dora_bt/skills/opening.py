@@ -491,7 +491,11 @@ class AdaptiveOpen(LawSkill):
     or a person pushing back brings the hand to a stop below the limit, rather than
     through it. An impact (|F| up 25 N over two samples, one after the other) stops the
     base at once (whole-body motion resumes once the load is gone): a base backing away
-    at 0.1 m/s would otherwise keep loading the grasp for the 0.2 s it takes to stop.
+    at 0.1 m/s would otherwise keep loading the grasp for the 0.2 s it takes to stop. Its
+    first sample (15 N up, against the hand's way) already brings the set-point back to the
+    hand for a tick; after an impact the governor's ceiling is 75 % of the limit, and a
+    following base waits for half the speed. The set-point never leads the hand by more
+    than ``_OpenLaw.LEAD_MAX`` (6 mm).
     On the force limit the fingers open from the control loop, before the Release skill
     backs the hand off. A stop that lasts ``stall_s`` s is a fault: ``"stuck"`` below 2 deg
     (estimated), ``"blocked"`` beyond. A person who lets go within ``stall_s`` lets the

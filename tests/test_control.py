@@ -267,3 +267,41 @@ def test_grasp_monitor_takes_a_grasp_handed_over_empty_for_lost(grasp_width):
     states = [monitor.update(i * DT, np.zeros(3), grasp_width) for i in range(20)]
     assert not states[-1].ok and states[-1].state is GraspState.LOST_GRASP
     assert GraspMonitor(grasp_width=grasp_width, width_drop=0.004).update(0.0, np.zeros(3), grasp_width).ok
+
+
+def _conditioned(steps, *, with_deflection: bool):
+    """A wrist held still (identity orientation) under a 30 N load; at sample 20 either the
+    sensor's reading steps by 40 N (``"sensor"``) or the load drops by 40 N (``"load"``, a bar
+    sliding out of the fingers). The arm is a 30 N/mm spring: its deflection is the load / k."""
+    from dora_bt.control import WrenchConditioner
+
+    k = 30e3  # N/m
+    cond = WrenchConditioner(tare_samples=10)
+    rng = np.random.default_rng(4)
+    out = []
+    for i in range(40):
+        load = np.array([0.0, 0.0, 30.0 if (steps != "load" or i < 20) else -10.0])
+        reading = load + (np.array([0.0, 0.0, -40.0]) if steps == "sensor" and i >= 20 else 0.0)
+        noise = rng.normal(0.0, 0.3, 3)
+        deflection = load / k + rng.normal(0.0, 2e-6, 3) if with_deflection else None
+        out.append(cond.update(reading + noise, np.eye(3), stamp=i * DT, t=i * DT, deflection=deflection))
+    return cond, out
+
+
+def test_a_step_of_the_load_moves_the_hand_and_is_kept_a_step_of_the_sensor_is_tared():
+    # the sensor's step: the hand did not move, so the step is the sensor's and is tared away
+    cond, out = _conditioned("sensor", with_deflection=True)
+    assert cond.steps_tared == 1
+    assert abs(out[-1].force_world[2]) < 3.0  # the 30 N load tared at the start, the step too
+    # the load's step: the hand sprang back with it, so it stays in the reading
+    cond, out = _conditioned("load", with_deflection=True)
+    assert cond.steps_tared == 0
+    assert out[-1].force_world[2] == pytest.approx(-40.0, abs=2.0)
+    assert any(s.event and "a change of the load, kept" in s.event for s in out)
+    # without the hand's deflection the two cannot be told apart: the load's step is tared too
+    cond, out = _conditioned("load", with_deflection=False)
+    assert cond.steps_tared == 1
+    with pytest.raises(InvalidSpec):
+        from dora_bt.control import WrenchConditioner
+
+        WrenchConditioner(load_jerk=0.0)

@@ -248,15 +248,29 @@ class WrenchConditioner:
       kinematics cannot tell them apart, and the threshold sits above them (25 N; 20-22 N
       jumps were seen near the end of an opening).
       A smaller sensor step stays in the reading, inside the force limit's margin.
+      A load that changes by as much in one sample (a bar sliding out of the fingers, a
+      leaf meeting a block) moves the hand: the arm gives under a load, and the hand's
+      deflection from its commanded pose (``deflection``, where the caller has it) jumps with
+      the force. Where the deflection's second difference at the jump is
+      ``load_jerk`` m or more, the step is the load's: it stays in the reading (an event says
+      so). Taring a real 45 N drop away once made the reading run 45 N above the load
+      (grasp_slip episode 17, fault campaign seed 157: a stop at a "104 N" never felt).
+      A sensor's step cannot move the hand on the sample it appears in: the law has not yet
+      seen it.
     """
 
     silent_after = 0.05  # s without a new reading: five missed samples at 100 Hz
 
-    def __init__(self, tare_samples: int = 10, step_threshold: float = 25.0, flat_tolerance: float = 3.0):
+    def __init__(self, tare_samples: int = 10, step_threshold: float = 25.0, flat_tolerance: float = 3.0,
+                 load_jerk: float = 2e-4):
         if tare_samples < 1:
             raise InvalidSpec("WrenchConditioner", "tare_samples", tare_samples, ">= 1")
+        if not load_jerk > 0:
+            raise InvalidSpec("WrenchConditioner", "load_jerk", load_jerk, "> 0 m")
         self.tare_samples = int(tare_samples)
         self.step_threshold, self.flat_tolerance = float(step_threshold), float(flat_tolerance)
+        self.load_jerk = float(load_jerk)
+        self._deflections: list[np.ndarray | None] = []  # the hand's deflection at each sample of _history
         self._sum = np.zeros(3)
         self._count = 0
         self._bias: np.ndarray | None = None  # _sum / _count, kept while neither changes
@@ -270,15 +284,18 @@ class WrenchConditioner:
     def taring(self) -> bool:
         return self._count < self.tare_samples
 
-    def update(self, force_sensor: np.ndarray, R_world_sensor: np.ndarray, stamp: float, t: float) -> ForceSample:
+    def update(self, force_sensor: np.ndarray, R_world_sensor: np.ndarray, stamp: float, t: float,
+               deflection: np.ndarray | None = None) -> ForceSample:
         """One reading: the force in the sensor frame (3,), the sensor's orientation, the
-        reading's stamp and the time now (s). Called at 100 Hz: small arrays, no np.median."""
+        reading's stamp and the time now (s); optionally the hand's deflection from its
+        commanded pose when it was taken (m, (3,), any fixed frame). Called at 100 Hz: small
+        arrays, no np.median."""
         f = np.asarray(force_sensor, dtype=float).reshape(3)
         if self._last_stamp is not None and stamp <= self._last_stamp:
             stale = t - self._last_stamp
         else:
             stale, self._last_stamp = 0.0, float(stamp)
-        event = None
+        event, stepped = None, False
         if self.taring:
             self._sum += f
             self._count += 1
@@ -291,8 +308,9 @@ class WrenchConditioner:
         if stale == 0.0:  # only new readings enter the history (and their norms)
             h.append(tared)
             self._norms.append(_norm(tared))
+            self._deflections.append(deflection)
             if len(h) > 5:
-                del h[0], self._norms[0]
+                del h[0], self._norms[0], self._deflections[0]
         n = self._norms
         # A step: the jump is between the third and the fourth of the last five samples.
         if not self.taring and len(h) == 5 and _norm(h[3] - h[2]) >= 0.8 * self.step_threshold:
@@ -300,20 +318,34 @@ class WrenchConditioner:
             jump = after - before
             flat = all(_norm(x - before) <= self.flat_tolerance for x in h[:3]) and \
                 _norm(h[4] - h[3]) <= 2 * self.flat_tolerance
-            if flat and _norm(jump) >= self.step_threshold:
+            moved = self._hand_jerk()
+            if flat and _norm(jump) >= self.step_threshold and moved is not None and moved >= self.load_jerk:
+                event = (f"F/T reading jumped by {_norm(jump):.1f} N in one sample, and the hand's deflection with "
+                         f"it ({moved * 1e3:.2f} mm): a change of the load, kept")
+            elif flat and _norm(jump) >= self.step_threshold:
                 self._sum += jump * self._count
                 bias = self._bias = self._sum / self._count
                 self._history = h = [x - jump for x in h[3:]]
                 self._norms = n = [_norm(x) for x in h]
+                self._deflections = self._deflections[3:]
                 self.steps_tared += 1
+                stepped = True
                 event = (f"F/T reading jumped by {_norm(jump):.1f} N in one sample, flat before and after: "
                          f"a bias step, tared away")
         force = _median3(h[-3], h[-2], h[-1]) if len(h) >= 3 else (h[-1] if h else tared)
         rise = n[-1] - n[-2] if len(n) >= 2 else 0.0
         before = n[-2] - n[-3] if len(n) >= 3 else 0.0
         R = np.asarray(R_world_sensor)
-        tared_now = tared if event is None else f - bias  # a tared step moved the bias
+        tared_now = f - bias if stepped else tared  # a tared step moved the bias
         return ForceSample(R @ force, self.taring, float(stale), event, R @ tared_now, rise, before)
+
+    def _hand_jerk(self) -> float | None:
+        """The second difference (m) of the hand's deflection at the sample the jump came in
+        (the fourth of the last five), or None where the caller gave no deflection."""
+        d = self._deflections
+        if len(d) < 5 or d[1] is None or d[2] is None or d[3] is None:
+            return None
+        return _norm(d[3] - 2.0 * d[2] + d[1])
 
 
 def _norm(v: np.ndarray) -> float:

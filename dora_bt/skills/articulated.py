@@ -240,7 +240,7 @@ class _FrontLaw(ForceLaw):
 
     def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
         sk = self.skill
-        sample, f_norm = self.sense(wrench, t)
+        sample, f_norm = self.sense(wrench, t, T_world_hand)
         if self.T_hold is not None:
             return self.T_hold, False
         if sample.stale_s > self.force.silent_after:

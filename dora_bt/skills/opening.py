@@ -152,7 +152,7 @@ class _OpenLaw(ForceLaw):
         return np.zeros(3) if excess <= 0 else 0.003 * excess * force / f
 
     def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
-        sample, f_norm = self.sense(wrench, t)
+        sample, f_norm = self.sense(wrench, t, T_world_hand)
         force = sample.force_world
         whole_body = self.skill.base == "whole_body" and not self._arm_only
         if self.T_hold is not None:

@@ -167,7 +167,7 @@ class _PushLaw(ForceLaw):
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = self.R_start, self.p_cmd
             return T, False
-        sample, f_norm = self.sense(wrench, t)
+        sample, f_norm = self.sense(wrench, t, T_world_hand)
         f = sample.force_world
         if self.T_hold is not None:
             return self.T_hold, False

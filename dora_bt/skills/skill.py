@@ -95,10 +95,16 @@ class ForceLaw:
     """Mixin of the force laws that :class:`LawSkill` runs: ``self.force`` (a
     :class:`dora_bt.control.WrenchConditioner`), ``self.peak_force`` (N) and ``self.events``."""
 
-    def sense(self, wrench, t: float):
+    def sense(self, wrench, t: float, T_world_hand=None):
         """The conditioned reading of ``wrench`` at ``t`` and its norm (N); the peak and the
-        conditioner's events kept."""
-        sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        conditioner's events kept. With the hand's pose, the conditioner is also given the
+        arm's deflection (the hand from its commanded pose, ``self.deflection``), which tells
+        a load's step from the sensor's."""
+        robot = getattr(self, "robot", None)
+        self.deflection = None
+        if T_world_hand is not None and robot is not None:
+            self.deflection = T_world_hand[:3, 3] - robot.hand_pose_commanded()[:3, 3]
+        sample = self.force.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t, self.deflection)
         f_norm = math.hypot(*sample.force_world)
         self.peak_force = max(self.peak_force, f_norm)
         if sample.event:

@@ -238,9 +238,9 @@ class _UnlatchLaw(ForceLaw):
 
     def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float):
         sk = self.skill
-        sample, f = self.sense(wrench, t)
+        sample, f = self.sense(wrench, t, T_world_hand)
         self.f_norm = f
-        test = self.force_test.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t)
+        test = self.force_test.update(wrench.force, wrench.R_world_sensor, wrench.stamp, t, self.deflection)
         if self.phase == "hold" or self.gave:
             return self.T_goal, False
         if self.phase not in ("tare", "retare"):  # a tare holds the set-point still

@@ -453,6 +453,41 @@ def test_a_blocked_door_stops_the_pull_within_the_limit(case, capsys):
     assert out["peak_force_n"] <= 88.0
 
 
+# A box appeared on the base's way and the base drove round it; the pull then swung the forearm
+# into it at 85 deg (21 -> 125 N in one sample, path_obstacle episode 166 of fault campaign seed 173).
+# The laser saw the box as the base turned: the pull stops short of it, a safe "no room".
+OBSTACLE_BESIDE_THE_SWING = (
+    "--seed 3452013206 --start=2.074111662314471,0.833137776889477,-0.14630440375898068 --door "
+    "width=0.845533583347984 --door height=1.9036070820648625 --door thickness=0.0514231538792992 --door "
+    "mass=52.82367552499032 --door hinge=left --door opens=pull --door handle_height=1.1772657471100865 "
+    "--door handle_length=0.16878734309344323 --door damping=34.756817214623766 --door "
+    "friction=4.997955495631805 --door closer=0.9011848669122917 --door latch=true --door "
+    "release_angle=0.2902671930534363 --door lever_stiffness=4.340285615455017 --fault "
+    "path_obstacle:at=2.419433929803373,distance=1.3314942464136401"
+)
+
+
+def test_an_obstacle_the_laser_saw_stops_the_pull_before_the_arm_meets_it(capsys):
+    out = _run(OBSTACLE_BESIDE_THE_SWING, capsys)
+    assert out["status"] == "FAILURE" and "an obstacle the laser saw" in out["reason"], out["reason"]
+    assert out["peak_force_n"] <= 88.0
+
+
+def test_points_clearance_is_the_gap_between_the_points_and_the_nearest_box_seen_from_above():
+    from dora_bt.skills.opening import points_clearance
+
+    def box(lo, hi):
+        return np.array([[(lo, hi)[k >> 2 & 1][0], (lo, hi)[k >> 1 & 1][1], (lo, hi)[k & 1][2]] for k in range(8)],
+                        dtype=float)
+
+    boxes = {"base": box((0.0, 0.0, 0.0), (0.4, 0.4, 0.3)), "forearm": box((1.0, 1.0, 0.5), (1.1, 1.1, 0.9))}
+    gap, part = points_clearance(boxes, np.array([[0.5, 0.2], [1.25, 1.05]]))
+    assert part == "base" and gap == pytest.approx(0.1)  # 0.1 m beside the base, 0.15 m from the forearm
+    gap, part = points_clearance(boxes, np.array([[1.15, 1.05], [3.0, 3.0]]))
+    assert part == "forearm" and gap == pytest.approx(0.05)
+    assert points_clearance(boxes, np.zeros((0, 2)))[0] == math.inf
+
+
 # Wheel-slip episodes of a fault campaign (seed 21) that ended SUCCESS short of 90 deg: the odometry
 # had turned 6-7 deg on the drive up, the closed leaf read 4-6 deg ajar against the map's wall,
 # and AdaptiveOpen stopped at 84-86 deg of sweep (89.8 and 87.6 deg by the truth).

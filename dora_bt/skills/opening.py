@@ -22,6 +22,7 @@ from ..control import (
 )
 from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
+from ..navigation import ObstacleWatch
 from .grasping import Release, _let_go_text
 from .skill import FAILURE, GRIPPER_OPEN, RUNNING, SUCCESS, ForceLaw, LawSkill, SkillResult
 from .target import Z_WORLD, DoorTarget, _EYE4, _rotation
@@ -69,6 +70,7 @@ class _OpenLaw(ForceLaw):
     # the leaf's free edge 0.3, an arm link swung by the IK 0.4, all at once, and a hinge
     # estimate that moves the believed leaf: generous)
     CLOSING_SPEED = 1.5
+    SWING_MARGIN = 0.15  # m beyond the leaf's width from the hinge: the laser's returns there are the leaf's
 
     def __init__(self, skill: "AdaptiveOpen", robot: Robot, T_start: np.ndarray, grasp_width: float):
         cfg = skill.config
@@ -126,8 +128,25 @@ class _OpenLaw(ForceLaw):
         self._width = float(np.linalg.norm((tg.spindle_world - tg.p_hinge_world)[:2])) + self.BACKSET
         self.clearance = math.inf  # m, the body's nearest part to the leaf (clearance_part)
         self.clearance_part = ""
+        self.clearance_to = "the leaf"  # what the body came near: the leaf, or an obstacle the laser saw
+        # What the base's laser has seen since the start that the map does not, outside the
+        # leaf's swing (looked at with every clearance check): the robot's arm swings out over it
+        # as a pulled door comes (a box the base had driven round met the forearm at 85 deg,
+        # 21 -> 125 N in a sample: path_obstacle episode 166, fault campaign seed 173). A 2-D
+        # laser cannot tell how tall it is: a column, to the guard. (Inside the swing it is the
+        # leaf's to meet: a blocked door.)
+        self._watch = ObstacleWatch(robot.static_map(), corridor=0.0) if self.guard and hasattr(robot, "scan") else None
+        self._obstacles = np.zeros((0, 2))
         self._clear_since: float | None = None
         self._recheck_at = -math.inf  # s: the next time _room measures the clearance
+
+    def _look_for_obstacles(self, p_hinge: np.ndarray) -> None:
+        """Adds the laser's returns that neither the map nor the leaf explains (world, 2 cm
+        apart at most) to ``_obstacles``."""
+        points = self._watch.unmapped(self.robot.scan().points_world())
+        points = points[np.linalg.norm(points - p_hinge[:2], axis=1) > self._width + self.SWING_MARGIN]
+        if len(points):
+            self._obstacles = np.unique(np.round(np.concatenate([self._obstacles, points]) / 0.02), axis=0) * 0.02
 
     def _stop(self, T_world_hand: np.ndarray, kind: str | None, message: str | None, t: float) -> None:
         # Hold where the hand *is*: the stiff arm would otherwise keep pressing.
@@ -334,6 +353,13 @@ class _OpenLaw(ForceLaw):
         p_inner = out.p_hinge_est[:2] + inner * u
         edge = min(max(self._width, a + self._beyond - self.EDGE_AGREE), a + self._beyond + self.EDGE_AGREE)
         self.clearance, self.clearance_part = leaf_clearance(boxes, p_inner, u, edge - inner)
+        self.clearance_to = "the leaf"
+        if self._watch is not None:
+            self._look_for_obstacles(out.p_hinge_est)
+        if len(self._obstacles):
+            near, part = points_clearance(boxes, self._obstacles)
+            if near < self.clearance:
+                self.clearance, self.clearance_part, self.clearance_to = near, part, "an obstacle the laser saw"
         # Down to a fifth of the speed, not to nothing: a scale that fades to 0 leaves the hand
         # creeping for ever just short of the stop, the hinge estimate wandering with it.
         room = min(1.0, max(0.2, (self.clearance - sk.clearance_stop) / (sk.clearance_slow - sk.clearance_stop)))
@@ -360,7 +386,7 @@ class _OpenLaw(ForceLaw):
         return 0.0
 
     def _clear_text(self, out: ControlOutput) -> str:
-        return (f"the leaf {self.clearance * 100:.1f} cm from the robot's {self.clearance_part.replace('_', ' ')} "
+        return (f"{self.clearance_to} {self.clearance * 100:.1f} cm from the robot's {self.clearance_part.replace('_', ' ')} "
                 f"at {math.degrees(out.door_angle_est):.0f} deg (estimated)")
 
     def _follow(self, T_world_hand: np.ndarray) -> None:
@@ -439,6 +465,24 @@ def leaf_clearance(boxes: dict[str, np.ndarray], p_hinge: np.ndarray, u_leaf: np
     dist = _segment_distances(a0, a1, e[..., 0, :].reshape(-1, 2), e[..., 1, :].reshape(-1, 2))
     i = int(np.argmin(dist))
     return float(dist[i]), names[owner[i]]
+
+
+def points_clearance(boxes: dict[str, np.ndarray], points: np.ndarray) -> tuple[float, str]:
+    """(m, part): how far the robot's body (as in :func:`leaf_clearance`) stands from the
+    nearest of ``points`` (N, 2), seen from above, and its nearest part."""
+    if not boxes or not len(points):
+        return math.inf, ""
+    names = list(boxes)
+    corners = [np.asarray(boxes[k], dtype=float)[:, :2].reshape(-1, 8, 2) for k in names]
+    owner = np.repeat(np.arange(len(names)), [len(c) * len(_BOX_EDGES) for c in corners])
+    e = np.concatenate(corners)[:, _BOX_EDGES]
+    s0, s1 = e[..., 0, :].reshape(-1, 2), e[..., 1, :].reshape(-1, 2)  # (edges, 2)
+    d = s1 - s0
+    p = np.asarray(points, dtype=float)[:, None, :]  # (points, 1, 2)
+    t = np.clip(np.sum((p - s0) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-12), 0.0, 1.0)
+    dist = np.linalg.norm(p - (s0 + t[..., None] * d), axis=-1)  # (points, edges)
+    i = int(np.argmin(dist.min(axis=0)))
+    return float(dist[:, i].min()), names[owner[i]]
 
 
 class AdaptiveOpen(LawSkill):

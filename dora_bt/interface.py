@@ -196,6 +196,7 @@ class RobotDimensions:
     arm_reach: float  # m, from the shoulder
     gripper_max_width: float  # m
     T_base_shoulder: np.ndarray = field(default_factory=lambda: np.eye(4))
+    turn_radius: float = 0.0  # m, circumscribed radius with the arm at home: what turning in place sweeps
 
 
 class HandController(Protocol):

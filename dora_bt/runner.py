@@ -173,11 +173,15 @@ def make_world(scene: str = "workshop", door=None, start: Start = Start(), seed:
     if not enclosed(grid, (i, j)):
         world.close()
         raise StartRefused(pose, "is outside the room's walls")
-    turn = world.robot.dims.base_radius  # the planner's start clearance (plan_base_path)
+    # Turning in place (the door search's first move) sweeps the arm at home too: a gripper 0.77 m
+    # ahead of the base's centre met a wall 0.8 m away, held the base 2-3 deg short of every
+    # search heading and ran the mission out of time (clean campaign seed 29, episode 72).
+    dims = world.robot.dims
+    turn = max(dims.base_radius, dims.turn_radius)
     if clearance[i, j] < turn:
         world.close()
-        raise StartRefused(pose, f"is {clearance[i, j]:.2f} m from an obstacle: the base needs {turn:.2f} m to turn "
-                                 "in place and leave")
+        raise StartRefused(pose, f"is {clearance[i, j]:.2f} m from an obstacle: the robot needs {turn:.2f} m to "
+                                 "turn in place and leave")
     world.reset(base_pose=pose)
     return world
 

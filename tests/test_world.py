@@ -416,3 +416,28 @@ def test_body_boxes_bound_the_robot_where_its_odometry_and_joints_put_it(dora_wo
     wrist = boxes["wrist_2"]
     assert np.linalg.norm(wrist.mean(axis=0) - T[:3, 3]) < 0.3
     assert not np.allclose(world.truth.base_pose()[:2], odo.xy, atol=0.02)  # the frames did drift apart
+
+
+def test_a_start_the_arm_would_sweep_into_a_wall_is_refused(capsys):
+    """Turning in place sweeps the gripper too (0.77 m ahead of the base's centre at home): a start
+    0.6 m from a wall once held the base 2-3 deg short of every search heading until the mission's
+    time ran out (clean campaign seed 29, episode 72). It is refused, in one line."""
+    from dora_bt import cli
+
+    args = ("--scene random --seed 3956973507 "
+            "--start=2.8800333772568694,-1.6415256630710502,-1.894377111330174 --door "
+            "width=0.7005380943781648 --door height=1.900597764781135 --door thickness=0.05545336848446976 "
+            "--door mass=40.22359723849756 --door hinge=right --door opens=pull --door "
+            "handle_height=1.1344865711829195 --door handle_length=0.14191994324721363 --door "
+            "damping=7.589023642097486 --door friction=9.096332297402569 --door closer=5.776162742929396 "
+            "--door latch=true --door release_angle=0.14193174492216967 --door "
+            "lever_stiffness=4.924325562516753 --look "
+            "wall=0.7260891682136448,0.7335212745996535,0.8167211909753472 --look "
+            "casing=0.7793104858724383,0.6600172131498421,0.5728510365574991 --look "
+            "leaf=0.2660604297557282,0.7864191893698158,0.5929443717173071 --look "
+            "handle=0.4632511056238001,0.7136725527602191,0.5395462666888428 --noise "
+            "depth_k=0.008508792878087531")
+    assert cli.main(["run", *args.split(), "--no-record", "--json"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "m to turn in place" in err[0], err
+

@@ -557,6 +557,7 @@ class SimRobot:
             base_length=BASE_LENGTH,
             base_width=BASE_WIDTH,
             base_radius=float(np.hypot(BASE_LENGTH / 2, BASE_WIDTH / 2)),
+            turn_radius=_turn_radius(world.model, world._base_body, world._arm_qpos_at),
             arm_reach=1.3,
             gripper_max_width=GRIPPER_STROKE,
             T_base_shoulder=_translation(ARM_MOUNT[0], ARM_MOUNT[1], ARM_MOUNT[2] + 0.1273),
@@ -764,6 +765,23 @@ def _translation(x, y, z) -> np.ndarray:
     T = _EYE4.copy()
     T[:3, 3] = (x, y, z)
     return T
+
+
+def _turn_radius(model: mujoco.MjModel, base_body: int, arm_qpos_at) -> float:
+    """The robot's circumscribed radius about the base's centre with the arm at home (m): the
+    farthest corner of any of its geoms' boxes, seen from above (the gripper, ahead of the base)."""
+    d = mujoco.MjData(model)
+    d.qpos[arm_qpos_at] = HOME_Q
+    mujoco.mj_kinematics(model, d)
+    root = model.body_rootid[base_body]
+    geoms = [g for g in range(model.ngeom) if model.body_rootid[model.geom_bodyid[g]] == root]
+    signs = np.array([[(k >> i & 1) * 2 - 1 for i in range(3)] for k in range(8)], dtype=float)
+    far = 0.0
+    for g in geoms:
+        center, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+        pts = d.geom_xpos[g] + (center + signs * half) @ d.geom_xmat[g].reshape(3, 3).T
+        far = max(far, float(np.max(np.hypot(*(pts[:, :2] - d.xpos[base_body][:2]).T))))
+    return far
 
 
 def _pose(pos, xmat) -> np.ndarray:

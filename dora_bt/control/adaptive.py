@@ -278,8 +278,8 @@ class AdaptiveDoorController:
         hinge = _horizontal(self._p_hinge)
         x_start = self._p_start - hinge
         x_now = p - hinge
-        swept_ccw = float(np.arctan2(x_start[0] * x_now[1] - x_start[1] * x_now[0], x_start @ x_now))
-        yaw = float(np.angle(np.exp(1j * (self._yaw0 + swept_ccw))))
+        swept_ccw = math.atan2(float(x_start[0] * x_now[1] - x_start[1] * x_now[0]), float(x_start @ x_now))
+        yaw = math.remainder(self._yaw0 + swept_ccw, math.tau)  # wrapped to [-pi, pi]
         return ControlOutput(
             v_ref=v_ref,
             v_ref_no_feedback=v_tan,

@@ -70,6 +70,9 @@ class _OpenLaw(ForceLaw):
     # the leaf's free edge 0.3, an arm link swung by the IK 0.4, all at once, and a hinge
     # estimate that moves the believed leaf: generous)
     CLOSING_SPEED = 1.5
+    # s between two looks at the laser (a scan costs as much as the clearance check itself); the
+    # pulling arm and the backing base move 1-3 cm in that time
+    LOOK_PERIOD = 0.1
     SWING_MARGIN = 0.15  # m beyond the leaf's width from the hinge: the laser's returns there are the leaf's
 
     def __init__(self, skill: "AdaptiveOpen", robot: Robot, T_start: np.ndarray, grasp_width: float):
@@ -137,6 +140,7 @@ class _OpenLaw(ForceLaw):
         # leaf's to meet: a blocked door.)
         self._watch = ObstacleWatch(robot.static_map(), corridor=0.0) if self.guard and hasattr(robot, "scan") else None
         self._obstacles = np.zeros((0, 2))
+        self._look_at = -math.inf  # s: the next time the laser is looked at (LOOK_PERIOD)
         self._clear_since: float | None = None
         self._recheck_at = -math.inf  # s: the next time _room measures the clearance
 
@@ -354,7 +358,8 @@ class _OpenLaw(ForceLaw):
         edge = min(max(self._width, a + self._beyond - self.EDGE_AGREE), a + self._beyond + self.EDGE_AGREE)
         self.clearance, self.clearance_part = leaf_clearance(boxes, p_inner, u, edge - inner)
         self.clearance_to = "the leaf"
-        if self._watch is not None:
+        if self._watch is not None and t >= self._look_at:
+            self._look_at = t + self.LOOK_PERIOD
             self._look_for_obstacles(out.p_hinge_est)
         if len(self._obstacles):
             near, part = points_clearance(boxes, self._obstacles)
@@ -430,21 +435,43 @@ _BOX_EDGES = np.array([(k, k | b) for b in (1, 2, 4) for k in range(8) if not k 
 
 def _segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
     """Distances (n,) in the plane between the segment a0-a1 (2,) and the segments b0-b1 (n, 2)
-    (0 where they cross)."""
-    def point_segment(p, s0, s1):
-        d = s1 - s0
-        t = np.clip(np.sum((p - s0) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-12), 0.0, 1.0)
-        return np.linalg.norm(p - (s0 + t[..., None] * d), axis=-1)
-
-    def cross(u, v):
-        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
+    (0 where they cross). Squared sums on columns, one root at the end: with np.linalg.norm
+    and np.clip per pair of ends, this cost 2.4 times as much (it runs at the control rate
+    while the leaf is near)."""
     da, db = a1 - a0, b1 - b0
-    crossing = (np.sign(cross(da, b0 - a0)) != np.sign(cross(da, b1 - a0))) & \
-               (np.sign(cross(db, a0 - b0)) != np.sign(cross(db, a1 - b0)))
-    dist = np.minimum.reduce([point_segment(a0, b0, b1), point_segment(a1, b0, b1),
-                              point_segment(b0, a0, a1), point_segment(b1, a0, a1)])
-    return np.where(crossing, 0.0, dist)
+    # the ends of every b to the segment a, both ends at once
+    p = np.concatenate((b0, b1)) - a0
+    t = np.minimum(np.maximum(p @ da / max(float(da @ da), 1e-12), 0.0), 1.0)
+    qx, qy = p[:, 0] - t * da[0], p[:, 1] - t * da[1]
+    d_ends = qx * qx + qy * qy
+    n = len(b0)
+    d2 = np.minimum(d_ends[:n], d_ends[n:])
+    # the two ends of a to every b
+    dbx, dby = db[:, 0], db[:, 1]
+    length2 = np.maximum(dbx * dbx + dby * dby, 1e-12)
+    for a in (a0, a1):
+        w = a - b0
+        t = np.minimum(np.maximum((w[:, 0] * dbx + w[:, 1] * dby) / length2, 0.0), 1.0)
+        qx, qy = w[:, 0] - t * dbx, w[:, 1] - t * dby
+        d2 = np.minimum(d2, qx * qx + qy * qy)
+    # crossing: the ends of a on either side of b, and those of b on either side of a
+    c0 = da[0] * (b0[:, 1] - a0[1]) - da[1] * (b0[:, 0] - a0[0])
+    c1 = da[0] * (b1[:, 1] - a0[1]) - da[1] * (b1[:, 0] - a0[0])
+    w0, w1 = a0 - b0, a1 - b0
+    e0 = dbx * w0[:, 1] - dby * w0[:, 0]
+    e1 = dbx * w1[:, 1] - dby * w1[:, 0]
+    d2[(np.sign(c0) != np.sign(c1)) & (np.sign(e0) != np.sign(e1))] = 0.0
+    return np.sqrt(d2)
+
+
+def _box_edges(boxes: dict[str, np.ndarray]) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+    """Every part's boxes seen from above at once: (part names, the part of each edge, the
+    edges' two ends (n, 2) each)."""
+    names = list(boxes)
+    corners = [np.asarray(boxes[k], dtype=float)[:, :2].reshape(-1, 8, 2) for k in names]
+    owner = np.repeat(np.arange(len(names)), [len(c) * len(_BOX_EDGES) for c in corners])
+    e = np.concatenate(corners)[:, _BOX_EDGES]  # (boxes, 12, 2 ends, 2)
+    return names, owner, e[..., 0, :].reshape(-1, 2), e[..., 1, :].reshape(-1, 2)
 
 
 def leaf_clearance(boxes: dict[str, np.ndarray], p_hinge: np.ndarray, u_leaf: np.ndarray,
@@ -457,12 +484,8 @@ def leaf_clearance(boxes: dict[str, np.ndarray], p_hinge: np.ndarray, u_leaf: np
         return math.inf, ""
     a0 = np.asarray(p_hinge, dtype=float)[:2]
     a1 = a0 + length * np.asarray(u_leaf, dtype=float)[:2]
-    # Every part's boxes at once (one numpy pass over all edges: per part, 2 ms a control tick).
-    names = list(boxes)
-    corners = [np.asarray(boxes[k], dtype=float)[:, :2].reshape(-1, 8, 2) for k in names]
-    owner = np.repeat(np.arange(len(names)), [len(c) * len(_BOX_EDGES) for c in corners])
-    e = np.concatenate(corners)[:, _BOX_EDGES]  # (boxes, 12, 2 ends, 2)
-    dist = _segment_distances(a0, a1, e[..., 0, :].reshape(-1, 2), e[..., 1, :].reshape(-1, 2))
+    names, owner, b0, b1 = _box_edges(boxes)  # one numpy pass over all edges: per part, 2 ms a tick
+    dist = _segment_distances(a0, a1, b0, b1)
     i = int(np.argmin(dist))
     return float(dist[i]), names[owner[i]]
 
@@ -472,17 +495,16 @@ def points_clearance(boxes: dict[str, np.ndarray], points: np.ndarray) -> tuple[
     nearest of ``points`` (N, 2), seen from above, and its nearest part."""
     if not boxes or not len(points):
         return math.inf, ""
-    names = list(boxes)
-    corners = [np.asarray(boxes[k], dtype=float)[:, :2].reshape(-1, 8, 2) for k in names]
-    owner = np.repeat(np.arange(len(names)), [len(c) * len(_BOX_EDGES) for c in corners])
-    e = np.concatenate(corners)[:, _BOX_EDGES]
-    s0, s1 = e[..., 0, :].reshape(-1, 2), e[..., 1, :].reshape(-1, 2)  # (edges, 2)
+    names, owner, s0, s1 = _box_edges(boxes)
     d = s1 - s0
-    p = np.asarray(points, dtype=float)[:, None, :]  # (points, 1, 2)
-    t = np.clip(np.sum((p - s0) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-12), 0.0, 1.0)
-    dist = np.linalg.norm(p - (s0 + t[..., None] * d), axis=-1)  # (points, edges)
-    i = int(np.argmin(dist.min(axis=0)))
-    return float(dist[:, i].min()), names[owner[i]]
+    p = np.asarray(points, dtype=float)
+    wx, wy = p[:, 0, None] - s0[:, 0], p[:, 1, None] - s0[:, 1]  # (points, edges)
+    length2 = np.maximum(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1], 1e-12)
+    t = np.minimum(np.maximum((wx * d[:, 0] + wy * d[:, 1]) / length2, 0.0), 1.0)
+    qx, qy = wx - t * d[:, 0], wy - t * d[:, 1]
+    d2 = (qx * qx + qy * qy).min(axis=0)  # per edge, its nearest point
+    i = int(np.argmin(d2))
+    return math.sqrt(float(d2[i])), names[owner[i]]
 
 
 class AdaptiveOpen(LawSkill):

@@ -133,7 +133,7 @@ class _OpenLaw(ForceLaw):
         self.clearance_part = ""
         self.clearance_to = "the leaf"  # what the body came near: the leaf, or an obstacle the laser saw
         # What the base's laser has seen since the start that the map does not, outside the
-        # leaf's swing (looked at with every clearance check): the robot's arm swings out over it
+        # leaf's swing (looked at with the clearance checks, LOOK_PERIOD apart): the arm swings out over it
         # as a pulled door comes (a box the base had driven round met the forearm at 85 deg,
         # 21 -> 125 N in a sample: path_obstacle episode 166, fault campaign seed 173). A 2-D
         # laser cannot tell how tall it is: a column, to the guard. (Inside the swing it is the
@@ -391,7 +391,8 @@ class _OpenLaw(ForceLaw):
         return 0.0
 
     def _clear_text(self, out: ControlOutput) -> str:
-        return (f"{self.clearance_to} {self.clearance * 100:.1f} cm from the robot's {self.clearance_part.replace('_', ' ')} "
+        part = self.clearance_part.replace("_", " ")
+        return (f"{self.clearance_to} {self.clearance * 100:.1f} cm from the robot's {part} "
                 f"at {math.degrees(out.door_angle_est):.0f} deg (estimated)")
 
     def _follow(self, T_world_hand: np.ndarray) -> None:

@@ -441,3 +441,20 @@ def test_a_start_the_arm_would_sweep_into_a_wall_is_refused(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "m to turn in place" in err[0], err
 
+
+
+def test_a_turn_the_base_cannot_make_fails_by_name_and_one_near_its_goal_is_done(dora_world, run_node):
+    """A base held by something (here: its turning servo's command range shut) does not turn for
+    ever: still for 3 s, the turn ends, done if within 5 deg of its goal, else FAILURE saying so."""
+    world = dora_world(scene="workshop", start=(3.0, 0.0, 0.0), seed=2)
+    yaw_act = int(world._base_act[2])
+    world.model.actuator_ctrllimited[yaw_act] = 1
+    world.model.actuator_ctrlrange[yaw_act] = (0.0, 0.0)
+    held = run_node("TurnInPlace", {"angle": 0.5}, world=world, time_limit=10.0)
+    assert held.status == "FAILURE"
+    assert "the base does not turn: 29 deg to go" in held.outcome["reason"], held.outcome["reason"]
+    assert held.outcome["sim_time_s"] < 5.0
+    near = run_node("TurnInPlace", {"angle": 0.06}, world=world, time_limit=10.0)  # 3.4 deg: near enough
+    assert near.status == "SUCCESS"
+    events = near.trace.events()
+    assert any("deg short: the base stopped turning" in text for _, _, text in events), events

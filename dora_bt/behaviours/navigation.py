@@ -99,6 +99,7 @@ class TurnInPlace(RobotBehaviour):
         self._goal = 0.0
         self._runs = 0
         self._yaw0 = 0.0
+        self._still_since: float | None = None  # s: since when the base has not turned
 
     def initialise(self) -> None:
         self.angle, self.sweep = float(self.get_input("angle")), bool(self.get_input("sweep"))
@@ -113,6 +114,12 @@ class TurnInPlace(RobotBehaviour):
             self._goal = wrap(self._yaw0 + (k if self._runs % 2 == 0 else -k) * self.angle)
             self._runs += 1
         self.event(f"turning to {np.rad2deg(self._goal):.0f} deg to search")
+        self._still_since = None
+
+    # A base that stays still this long while it is told to turn is held by something (a gripper
+    # on a wall held one 2-3 deg short of every search heading until the mission's time ran out).
+    STALL_S = 3.0
+    NEAR_ENOUGH = np.deg2rad(5.0)  # rad: a stalled turn this close to its goal is done
 
     def update(self) -> Status:
         odom = self.robot.odometry()
@@ -120,6 +127,19 @@ class TurnInPlace(RobotBehaviour):
         if abs(err) < np.deg2rad(1.5) and abs(odom.omega) < 0.05:
             self.robot.command_base(0.0, 0.0)
             return Status.SUCCESS
+        now = self.robot.time
+        if abs(odom.omega) >= 0.01:
+            self._still_since = None
+        elif self._still_since is None:
+            self._still_since = now
+        elif now - self._still_since >= self.STALL_S:
+            self.robot.command_base(0.0, 0.0)
+            if abs(err) < self.NEAR_ENOUGH:
+                self.event(f"turn ended {np.rad2deg(abs(err)):.1f} deg short: the base stopped turning")
+                return Status.SUCCESS
+            self.feedback_message = (f"the base does not turn: {np.rad2deg(err):.0f} deg to go and still for "
+                                     f"{self.STALL_S:.0f} s (held by something)")
+            return Status.FAILURE
         self.robot.command_base(0.0, float(np.clip(1.5 * err, -1.0, 1.0)))
         self.feedback_message = f"turning, {np.rad2deg(err):.0f} deg to go"
         return Status.RUNNING

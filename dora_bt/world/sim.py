@@ -748,7 +748,6 @@ _EYE4 = np.eye(4)  # copied, not rebuilt: np.eye costs more than the pose it sta
 def _body_box_model(model: mujoco.MjModel) -> tuple[dict[str, list[int]], np.ndarray, np.ndarray]:
     """For :meth:`SimRobot.body_boxes`: per part of the robot, the rows of its collision geoms;
     the geoms (n,); and the 8 corners of each one's bounding box in its own frame (n, 8, 3)."""
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
     bodies = {"base": BASE_BODY, **{name.removesuffix("_link"): f"ur_{name}" for name in ARM_COLLISION_LINKS}}
     parts, geoms = {}, []
     for part, body in bodies.items():
@@ -757,8 +756,13 @@ def _body_box_model(model: mujoco.MjModel) -> tuple[dict[str, list[int]], np.nda
         parts[part] = list(range(len(geoms), len(geoms) + len(mine)))
         geoms += mine
     geoms = np.array(geoms, dtype=int)
-    corners = model.geom_aabb[geoms, None, :3] + signs[None] * model.geom_aabb[geoms, None, 3:]
-    return parts, geoms, corners
+    return parts, geoms, _box_corners(model, geoms)
+
+
+def _box_corners(model: mujoco.MjModel, geoms: np.ndarray) -> np.ndarray:
+    """The 8 corners of each geom's bounding box, in the geom's own frame (n, 8, 3)."""
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    return model.geom_aabb[geoms, None, :3] + signs[None] * model.geom_aabb[geoms, None, 3:]
 
 
 def _translation(x, y, z) -> np.ndarray:
@@ -774,14 +778,10 @@ def _turn_radius(model: mujoco.MjModel, base_body: int, arm_qpos_at) -> float:
     d.qpos[arm_qpos_at] = HOME_Q
     mujoco.mj_kinematics(model, d)
     root = model.body_rootid[base_body]
-    geoms = [g for g in range(model.ngeom) if model.body_rootid[model.geom_bodyid[g]] == root]
-    signs = np.array([[(k >> i & 1) * 2 - 1 for i in range(3)] for k in range(8)], dtype=float)
-    far = 0.0
-    for g in geoms:
-        center, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
-        pts = d.geom_xpos[g] + (center + signs * half) @ d.geom_xmat[g].reshape(3, 3).T
-        far = max(far, float(np.max(np.hypot(*(pts[:, :2] - d.xpos[base_body][:2]).T))))
-    return far
+    geoms = np.array([g for g in range(model.ngeom) if model.body_rootid[model.geom_bodyid[g]] == root], dtype=int)
+    R = d.geom_xmat[geoms].reshape(-1, 3, 3)
+    pts = d.geom_xpos[geoms][:, None, :] + np.einsum("gij,gkj->gki", R, _box_corners(model, geoms))
+    return float(np.max(np.hypot(*(pts[..., :2] - d.xpos[base_body][:2]).reshape(-1, 2).T)))
 
 
 def _pose(pos, xmat) -> np.ndarray:

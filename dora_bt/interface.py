@@ -245,6 +245,13 @@ class Robot(Protocol):
         is the arm's deflection under a load."""
         ...
 
+    def arm_contact_torque(self) -> np.ndarray:
+        """N m per arm joint: the torque of whatever presses on the arm's links, not through
+        the wrist's F/T sensor (a UR's collision detection has it from its joint currents and
+        its model, with the tool's load taken out). A backend without it leaves it out: the
+        opening then cannot tell an arm link pressed on the casing."""
+        ...
+
     def gripper_width(self) -> float: ...
 
     def body_boxes(self) -> dict[str, np.ndarray]: ...

@@ -473,6 +473,26 @@ def test_an_obstacle_the_laser_saw_stops_the_pull_before_the_arm_meets_it(capsys
     assert out["peak_force_n"] <= 88.0
 
 
+# A push door's base followed the leaf into the doorway and pressed the UR10's forearm on the
+# casing at 29 deg: the wrist felt 10 N while the hand stood 6 mm off its commanded pose for 12 s,
+# then the forearm slipped off and the grasp took it, 9 -> 124 N in a sample (depth_dropout
+# episode 217 of fault campaign seed 191). The arm's joint torques tell: a safe "arm held" at once.
+FOREARM_ON_THE_CASING = (
+    "--seed 889438050 --start=3.4960195283960784,-0.3330404429843532,-2.422396451479384 "
+    "--door width=0.7412263297698347 --door height=2.1841918792551254 --door thickness=0.0489355272805376 "
+    "--door mass=30.05292491211016 --door hinge=right --door opens=push --door handle_height=0.8764590894357907 "
+    "--door handle_length=0.12239743454184632 --door damping=13.79652803419884 --door friction=3.639095104597917 "
+    "--door closer=4.823480564898063 --door latch=true --door release_angle=0.5835776082295616 "
+    "--door lever_stiffness=3.9848839767748383 --fault depth_dropout:rate=0.48738078820324904"
+)
+
+
+def test_an_arm_held_by_what_the_wrist_does_not_feel_stops_the_opening(capsys):
+    out = _run(FOREARM_ON_THE_CASING, capsys)
+    assert out["status"] == "FAILURE" and "arm held" in out["reason"], out["reason"]
+    assert out["peak_force_n"] <= 88.0
+
+
 def test_points_clearance_is_the_gap_between_the_points_and_the_nearest_box_seen_from_above():
     from dora_bt.skills.opening import points_clearance
 

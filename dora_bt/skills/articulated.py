@@ -246,6 +246,10 @@ class _FrontLaw(ForceLaw):
         if sample.stale_s > self.force.silent_after:
             self._stop(T_world_hand, "ft_silent", f"F/T sensor silent: no new reading for {sample.stale_s:.2f} s")
             return self.T_hold, False
+        held = self.arm_held(t, f_norm)
+        if held:
+            self._stop(T_world_hand, "arm_held", held)
+            return self.T_hold, False
         status = self.monitor.update(t, sample.force_world, self.robot.gripper_width())
         if not status.ok:
             kind = "force_limit" if status.state is GraspState.FORCE_LIMIT else "lost_grasp"

@@ -184,6 +184,10 @@ class _OpenLaw(ForceLaw):
         if sample.stale_s > self.force.silent_after:
             self._stop(T_world_hand, "ft_silent", f"F/T sensor silent: no new reading for {sample.stale_s:.2f} s", t)
             return self.T_hold, whole_body
+        held = self.arm_held(t, f_norm)
+        if held:
+            self._stop(T_world_hand, "arm_held", held, t)
+            return self.T_hold, whole_body
         status = self.monitor.update(t, force, self.robot.gripper_width())
         if not status.ok:
             kind = "force_limit" if status.state is GraspState.FORCE_LIMIT else "lost_grasp"
@@ -586,7 +590,7 @@ class AdaptiveOpen(LawSkill):
     Logging attributes: ``last_output`` (the last :class:`ControlOutput`), ``trace``
     (:class:`OpenTrace`, per control tick), ``door_angle_est`` (rad), ``fault_kind``
     (``None``, ``"force_limit"``, ``"lost_grasp"``, ``"ft_silent"``, ``"stuck"``, ``"blocked"``,
-    ``"control"``, ``"estimate"``, ``"clearance"``, ``"timeout"``), ``fault_time`` and ``t_pull_start`` (s,
+    ``"control"``, ``"estimate"``, ``"clearance"``, ``"arm_held"``, ``"timeout"``), ``fault_time`` and ``t_pull_start`` (s,
     robot time), ``peak_force_n`` (the largest conditioned |F| of any control tick, the
     hold after a fault included) and ``events`` (what the force conditioning noticed).
     """
@@ -674,7 +678,7 @@ class AdaptiveOpen(LawSkill):
 
     # How each fault kind reads in a reason (the kinds whose message says it all have none).
     FAULT_WORDS = {"force_limit": "force limit", "lost_grasp": "grasp lost", "control": "hinge estimate lost",
-                   "clearance": "no room",
+                   "clearance": "no room", "arm_held": "arm held",
                    "estimate": "door angle estimate unreliable", "timeout": "timed out"}
 
     @property

@@ -175,6 +175,10 @@ class _PushLaw(ForceLaw):
         if sample.stale_s > self.force.silent_after:
             self._stop(T_world_hand, "ft_silent", f"F/T sensor silent: no new reading for {sample.stale_s:.2f} s")
             return self.T_hold, False
+        held = self.arm_held(t, f_norm)
+        if held:
+            self._stop(T_world_hand, "arm_held", held)
+            return self.T_hold, False
         if f_norm > sk.force_limit:
             self._over_since = t if self._over_since is None else self._over_since
             if t - self._over_since >= 0.03 - 1e-9:
@@ -400,7 +404,7 @@ class PushLeaf(LawSkill):
                 return SkillResult(RUNNING, f"push_leaf: {law.fault}; backing off")
             robot.run_hand_controller(None)
             robot.stop()
-            words = {"force_limit": "force limit: ", "ft_silent": ""}  # "blocked": its message says it
+            words = {"force_limit": "force limit: ", "ft_silent": "", "arm_held": "arm held: "}  # "blocked": its message says it
             kind = law.fault_kind
             return self._fail(robot, kind, f"{words.get(kind, '')}{law.fault}")
         if law.reached:

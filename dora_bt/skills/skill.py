@@ -95,6 +95,28 @@ class ForceLaw:
     """Mixin of the force laws that :class:`LawSkill` runs: ``self.force`` (a
     :class:`dora_bt.control.WrenchConditioner`), ``self.peak_force`` (N) and ``self.events``."""
 
+    # N m on any joint, for HELD_S s: the arm is held by something the wrist does not feel (the
+    # torque of what presses on its links, Robot.arm_contact_torque). An arm link pressed on the
+    # casing as a push door's base followed it into the doorway: the wrist felt 10 N while the
+    # hand stood 6 mm off its commanded pose for 12 s, then the link slipped off and the grasp
+    # took it, 9 -> 124 N in a sample (depth_dropout episode 217, fault campaign seed 191).
+    # Nothing touching the arm: 2.5 N m at most (the estimate's noise).
+    HELD_TORQUE = 15.0
+    HELD_S = 0.02
+    _held_since: float | None = None
+
+    def arm_held(self, t: float, f_norm: float) -> str | None:
+        """What presses on the arm's links, once it has for HELD_S s (a reason's words), else None."""
+        feel = getattr(getattr(self, "robot", None), "arm_contact_torque", None)
+        tau = float(np.max(np.abs(feel()))) if feel is not None else 0.0
+        if tau <= self.HELD_TORQUE:
+            self._held_since = None
+            return None
+        self._held_since = t if self._held_since is None else self._held_since
+        if t - self._held_since < self.HELD_S:
+            return None
+        return f"something presses on an arm link ({tau:.0f} N m at a joint, {f_norm:.0f} N at the wrist)"
+
     def sense(self, wrench, t: float, T_world_hand=None):
         """The conditioned reading of ``wrench`` at ``t`` and its norm (N); the peak and the
         conditioner's events kept. With the hand's pose, the conditioner is also given the

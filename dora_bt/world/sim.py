@@ -135,6 +135,7 @@ class WorldState:
     controllers: dict
     ik: tuple
     rng: dict
+    torque_rng: dict
     gripper_range: np.ndarray
     latch_angles: np.ndarray
     last_frame: object = None
@@ -159,6 +160,9 @@ class World:
         self.data = mujoco.MjData(self.model)
         self.noise = noise
         self.rng = np.random.default_rng(seed)
+        # The arm's joint-torque estimate's noise (SimRobot.arm_contact_torque) has a stream of
+        # its own: a law that reads it leaves every other sensor's noise as it was.
+        self.torque_rng = np.random.default_rng([seed, 1])
         self.control_dt = 1.0 / control_rate
         self._steps_per_control = max(1, round(self.control_dt / self.model.opt.timestep))
         m = self.model
@@ -186,6 +190,7 @@ class World:
             door_geoms += [m.geom(f.front_geom).id for f in scene.kitchen.fronts if f.spec.kind == "cabinet_door"]
         self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms)
         self._arm_dofs = np.array(self.ik.arm_dofs)  # an index array: a list is converted on every use
+        self._arm_link_bodies = np.array([b for b in range(m.nbody) if m.body(b).name.startswith("ur_")])
         # Contiguous index sets as slices (a view, not a gather), where they are.
         self._arm_qpos_at = _as_slice(self._arm_qpos)
         self._arm_act_at = _as_slice(self._arm_act)
@@ -284,6 +289,7 @@ class World:
             controllers=controllers,
             ik=self.ik.state(),
             rng=copy.deepcopy(self.rng.bit_generator.state),
+            torque_rng=copy.deepcopy(self.torque_rng.bit_generator.state),
             gripper_range=self.model.actuator_forcerange[self._gripper_act].copy(),
             last_frame=self.robot.last_frame,
             faults=self.injector.save(),
@@ -300,6 +306,7 @@ class World:
             setattr(self, name, value)
         self.ik.set_state(state.ik)
         self.rng.bit_generator.state = copy.deepcopy(state.rng)
+        self.torque_rng.bit_generator.state = copy.deepcopy(state.torque_rng)
         self.model.actuator_forcerange[self._gripper_act] = state.gripper_range
         self.model.eq_data[:, 0] = state.latch_angles
         self.robot.last_frame = state.last_frame
@@ -565,6 +572,7 @@ class SimRobot:
         self._map: OccupancyGrid | None = None
         self.last_frame: RGBDFrame | None = None  # the latest rgbd(), for recorders
         self._ft_std: tuple = (None, None)  # (the SensorNoise, its F/T white noise's sigma per axis)
+        self._f6, self._jacp = np.zeros(6), np.zeros((3, world.model.nv))  # arm_contact_torque's buffers
 
     @property
     def time(self) -> float:
@@ -646,6 +654,34 @@ class SimRobot:
         T[:2, :2] = [[c, -s], [s, c]]
         T[:3, 3] = origin
         return LaserScan(self.SCAN_ANGLES.copy(), ranges, self.SCAN_RANGE, self.to_robot(T), w.time)
+
+    JOINT_TORQUE_SIGMA = 0.5  # N m, the estimate's noise per joint (with the F/T sensor's)
+
+    def arm_contact_torque(self) -> np.ndarray:
+        """N m per arm joint (``ARM_JOINTS`` order): the torque of whatever presses on the
+        arm's links, the wrist's last link included, not through the F/T sensor and the gripper
+        below it. What a UR's collision detection estimates from its joint currents and its
+        dynamic model, with the load at the tool (which the wrist's sensor measures) taken out."""
+        w = self._w
+        m, d = w.model, w.data
+        tau = np.zeros(len(ARM_JOINTS))
+        n = d.ncon
+        if n:
+            links = w._arm_link_bodies
+            b1 = m.geom_bodyid[d.contact.geom1[:n]]
+            b2 = m.geom_bodyid[d.contact.geom2[:n]]
+            on1, on2 = np.isin(b1, links), np.isin(b2, links)
+            f6, jacp = self._f6, self._jacp
+            for i in np.nonzero(on1 != on2)[0]:
+                mujoco.mj_contactForce(m, d, int(i), f6)
+                # the contact frame's normal points from geom1 to geom2: f6 acts on geom2
+                f = d.contact.frame[i].reshape(3, 3).T @ f6[:3]
+                body, f = (int(b2[i]), f) if on2[i] else (int(b1[i]), -f)
+                mujoco.mj_jac(m, d, jacp, None, d.contact.pos[i], body)
+                tau += jacp[:, w._arm_dofs].T @ f
+        if w.noise.ft:
+            tau = tau + w.torque_rng.normal(0.0, self.JOINT_TORQUE_SIGMA, len(tau))
+        return tau
 
     def joint_state(self) -> JointState:
         w = self._w

@@ -443,6 +443,15 @@ BLOCKED_CASES = {
     "--door damping=49.7897165356138 --door friction=2.6104472475579166 --door closer=1.529223485915683 "
     "--door latch=true --door release_angle=0.4717795059658606 --door lever_stiffness=2.1141465349889836 "
     "--fault blocked_door:angle=29.72752863192318",
+    # Pulled with the base backing at 0.14 m/s when the leaf met the block: at its ramp's 0.5 m/s^2
+    # the base coasted 2 cm on, and dragged the hand held still on the stopped leaf from 64 to
+    # 121 N in a sample (episode 223 of fault campaign seed 191). A stop under load brakes harder.
+    "base-coasting-on": "--seed 1658468039 --start=2.9907181178612285,1.291647735901421,1.222934204124419 "
+    "--door width=0.7606996660491292 --door height=1.9774385212423844 --door thickness=0.05448098158156778 "
+    "--door mass=29.81282653061731 --door hinge=right --door opens=pull --door handle_height=1.0283135199303242 "
+    "--door handle_length=0.16654760908293714 --door damping=34.181602717200185 --door friction=6.5660132456611215 "
+    "--door closer=4.285235041103325 --door latch=true --door release_angle=0.1794095749834576 "
+    "--door lever_stiffness=3.12536106971749 --fault blocked_door:angle=24.790802664096567",
 }
 
 

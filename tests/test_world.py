@@ -54,6 +54,27 @@ def test_ik_reaches_a_reachable_pose(world):
     assert np.rad2deg(np.arccos(np.clip(cos_angle, -1, 1))) < 1.0
 
 
+def test_a_protective_stop_brakes_the_base_harder_than_its_ramp():
+    from dora_bt.world.motion import BaseController
+    from dora_bt.world.robot import MAX_BASE_ACCEL, MAX_BASE_BRAKE
+
+    def time_to_rest(brake: bool) -> float:
+        base = BaseController()
+        base.command(0.3, 0.0)
+        while base.v < 0.3:
+            base.update(0.0, 0.002)
+        base.halt(brake=brake)
+        t = 0.0
+        while base.v > 0.0:
+            base.update(0.0, 0.002)
+            t += 0.002
+        return t
+
+    assert time_to_rest(False) == pytest.approx(0.3 / MAX_BASE_ACCEL, abs=0.003)
+    assert time_to_rest(True) == pytest.approx(0.3 / MAX_BASE_BRAKE, abs=0.003)
+    assert MAX_BASE_BRAKE > MAX_BASE_ACCEL
+
+
 def test_a_base_parked_near_a_wall_plans_its_way_out(world):
     """The start may be as close to an obstacle as the base's turning radius: the path leaves
     through cells with that clearance (before, a start under 0.51 m never planned though the

@@ -34,8 +34,10 @@ from .robot import (
     BASE_JOINTS,
     HAND_SITE,
     MAX_BASE_ACCEL,
+    MAX_BASE_BRAKE,
     MAX_BASE_SPEED,
     MAX_BASE_YAW_ACCEL,
+    MAX_BASE_YAW_BRAKE,
     MAX_BASE_YAW_RATE,
     ur10_limits,
 )
@@ -341,9 +343,11 @@ class BaseController:
         self.omega_cmd = 0.0
         self.v = 0.0
         self.omega = 0.0
+        self.braking = False  # a protective stop: to rest at MAX_BASE_BRAKE (see halt)
 
     def command(self, v: float, omega: float) -> None:
         # Plain floats, as in update(): np.clip on a scalar costs more than the rest of a control step.
+        self.braking = False
         self.v_cmd = min(MAX_BASE_SPEED, max(-MAX_BASE_SPEED, float(v)))
         self.omega_cmd = min(MAX_BASE_YAW_RATE, max(-MAX_BASE_YAW_RATE, float(omega)))
 
@@ -351,9 +355,13 @@ class BaseController:
         """World-frame set-points (vx, vy, omega) after ``dt`` s of ramping."""
         # Plain floats: this runs every physics step, where numpy's scalar calls dominate.
         dv, dw = MAX_BASE_ACCEL * dt, MAX_BASE_YAW_ACCEL * dt
+        if self.braking:
+            dv, dw = MAX_BASE_BRAKE * dt, MAX_BASE_YAW_BRAKE * dt
         self.v += min(dv, max(-dv, self.v_cmd - self.v))
         self.omega += min(dw, max(-dw, self.omega_cmd - self.omega))
         return self.v * math.cos(yaw), self.v * math.sin(yaw), self.omega
 
-    def halt(self) -> None:
+    def halt(self, brake: bool = False) -> None:
+        """Stop: at the ramp's rate, or with ``brake`` as a protective stop does, harder."""
         self.v_cmd = self.omega_cmd = 0.0
+        self.braking = brake

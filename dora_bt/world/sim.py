@@ -366,7 +366,7 @@ class World:
                     self.time, self.robot.hand_pose(), self.robot.wrench(), dt
                 )
                 if was_whole_body and not self._whole_body:
-                    self.base.halt()  # the controller no longer drives the base: stop it, the arm holds the hand
+                    self.base.halt(brake=True)  # the controller no longer drives the base: stop it, the arm holds the hand
                 self._hand_goal = self.robot.to_true(np.asarray(goal, dtype=float))  # the robot's frame drifts (wheel slip)
             setpoint = _approach(self._hand_setpoint, self._hand_goal, MAX_HAND_SPEED * dt, MAX_HAND_TURN * dt)
             # Arm-only IK depends on q_cmd and the set-point alone: once it has converged on

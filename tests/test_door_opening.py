@@ -452,6 +452,16 @@ BLOCKED_CASES = {
     "--door handle_length=0.16654760908293714 --door damping=34.181602717200185 --door friction=6.5660132456611215 "
     "--door closer=4.285235041103325 --door latch=true --door release_angle=0.1794095749834576 "
     "--door lever_stiffness=3.12536106971749 --fault blocked_door:angle=24.790802664096567",
+    # The leaf rang on the block: 21 -> 50 -> 38 -> 70 -> 87 N. Read as a spike (the sample after the
+    # jump fell), full speed came back for a tick and the impact was seen a tick later, the base still
+    # backing: 114.5 N raw, 90.6 N conditioned (episode 139 of fault campaign seed 197).
+    "rings-on-the-block": "--seed 1703410441 --start=2.3070413792104665,-1.059741611840738,1.4001402926996196 --door "
+    "width=0.9899110217368328 --door height=2.0039516340966634 --door thickness=0.03508826591583495 "
+    "--door mass=12.899598071545592 --door hinge=right --door opens=pull --door "
+    "handle_height=0.8941027610337802 --door handle_length=0.1338892711447683 --door "
+    "damping=38.18830196761437 --door friction=7.623377453688047 --door closer=2.2511503006792757 --door "
+    "latch=true --door release_angle=0.5926387136273448 --door lever_stiffness=0.5189321043223751 --fault "
+    "blocked_door:angle=47.970355228441534",
 }
 
 

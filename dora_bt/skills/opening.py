@@ -104,6 +104,9 @@ class _OpenLaw(ForceLaw):
         self._following = False  # arm only since, the base on the follow servo
         self._impact: tuple[float, float, float] | None = None  # (t, door angle deg, rise N) of the last impact
         self._braced: float | None = None  # the speed scale before a one-sample jump braced the hand
+        self._brace_level = 0.0  # N, |F| before that jump (the median of the three samples before it)
+        self._norms = [0.0, 0.0, 0.0]  # N, |F| of the last three tared samples
+        self._brace_jump = 0.0  # N, the jump
         self._f_prev = np.zeros(3)  # N, the last tared sample (world)
         # Travel of the hand along its path (m, horizontal): a 90 deg opening sweeps about
         # radius * pi/2 whatever the hinge estimate does; see AdaptiveOpen.
@@ -219,12 +222,25 @@ class _OpenLaw(ForceLaw):
         governed = force_governor(f_norm, ceiling, margin=0.4)
         scale = self._scale = min(governed, self._scale + dt)
         rise2 = sample.rise + sample.rise_before
-        if self._braced is not None and not (sample.rise > 10.0 and sample.rise_before > 10.0):
-            # The jump of one sample was not followed by another: a spike of the sensor.
-            # The speed comes back at once (the lead the brace took regrows in a tick or two).
-            scale = self._scale = max(scale, min(self._braced, governed))
+        two_up = sample.rise > 10.0 and sample.rise_before > 10.0
+        held_up = False  # the jump that braced the hand held: an impact's
+        if self._braced is not None and not two_up:
+            if math.hypot(*sample.tared_world) - self._brace_level < 0.5 * self._brace_jump:
+                # The jump of one sample was not followed by another, and |F| came back: a
+                # spike of the sensor. The speed comes back at once (the lead the brace took
+                # regrows in a tick or two).
+                scale = self._scale = max(scale, min(self._braced, governed))
+            else:
+                # Not back either: a leaf that met an obstacle rings on it, and the sample after
+                # the jump fell a little (21 -> 50 -> 38 N) before the next rose again (70, 87 N).
+                # Read as a spike, full speed came back for that tick and the impact was seen a
+                # tick later, the base still backing: 115 N (blocked_door episode 139, fault
+                # campaign seed 197).
+                held_up, rise2 = True, self._brace_jump
         self._braced = None
         jump, self._f_prev = sample.tared_world - self._f_prev, sample.tared_world
+        level = sorted(self._norms)[1]  # |F| before this sample (a dip of one sample left out)
+        self._norms = self._norms[1:] + [math.hypot(*sample.tared_world)]
         if sample.rise > self.BRACE_RISE and sample.rise_before <= 10.0 and not self._arm_only \
                 and _against(jump, out.v_ref, self.BRACE_COS):
             # One sample up by BRACE_RISE or more, after a flat one, and against the hand's way:
@@ -237,7 +253,9 @@ class _OpenLaw(ForceLaw):
             # samples), and braced on every spike of a spike train, pulls peaked 15-26 N higher.
             self.p_cmd = T_world_hand[:3, 3].copy()
             self._braced, scale, self._scale = scale, 0.0, 0.0
-        if sample.rise > 10.0 and sample.rise_before > 10.0 and rise2 > self.REFLEX_RISE and not self._arm_only:
+            self._brace_jump = sample.rise
+            self._brace_level = level
+        if (held_up or two_up and rise2 > self.REFLEX_RISE) and not self._arm_only:
             # Two samples up, one after the other (a spike of the sensor is one sample): an impact.
             # Each of the two, not their sum: a spike that dips |F| is one sample down and the
             # next up by as much, then flat, and read as an impact it stopped the base for good

@@ -404,7 +404,8 @@ class PushLeaf(LawSkill):
                 return SkillResult(RUNNING, f"push_leaf: {law.fault}; backing off")
             robot.run_hand_controller(None)
             robot.stop()
-            words = {"force_limit": "force limit: ", "ft_silent": "", "arm_held": "arm held: "}  # "blocked": its message says it
+            # "blocked": its message says it
+            words = {"force_limit": "force limit: ", "ft_silent": "", "arm_held": "arm held: "}
             kind = law.fault_kind
             return self._fail(robot, kind, f"{words.get(kind, '')}{law.fault}")
         if law.reached:

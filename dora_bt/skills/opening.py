@@ -234,8 +234,8 @@ class _OpenLaw(ForceLaw):
                 # Not back either: a leaf that met an obstacle rings on it, and the sample after
                 # the jump fell a little (21 -> 50 -> 38 N) before the next rose again (70, 87 N).
                 # Read as a spike, full speed came back for that tick and the impact was seen a
-                # tick later, the base still backing: 115 N (blocked_door episode 139, fault
-                # campaign seed 197).
+                # tick later, the base still backing: 114.5 N raw, 90.6 N conditioned (blocked_door
+                # episode 139, fault campaign seed 197).
                 held_up, rise2 = True, self._brace_jump
         self._braced = None
         jump, self._f_prev = sample.tared_world - self._f_prev, sample.tared_world

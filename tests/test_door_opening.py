@@ -472,10 +472,13 @@ def test_a_blocked_door_stops_the_pull_within_the_limit(case, capsys):
     assert out["peak_force_n"] <= 88.0
 
 
-# A box appeared on the base's way and the base drove round it; the pull then swung the forearm
-# into it at 85 deg (21 -> 125 N in one sample, path_obstacle episode 166 of fault campaign seed 173).
-# The laser saw the box as the base turned: the pull stops short of it, a safe "no room".
-OBSTACLE_BESIDE_THE_SWING = (
+# Pulls and pushes that met what the wrist cannot feel: each ends in a safe FAILURE that says what
+# the robot perceived, within the limit's 10 %.
+UNFELT_CASES = {
+    # A box appeared on the base's way and the base drove round it; the pull then swung the forearm
+    # into it at 85 deg (21 -> 125 N in one sample, path_obstacle episode 166 of fault campaign seed
+    # 173). The laser saw the box as the base turned: the pull stops short of it, a safe "no room".
+    "box-beside-the-swing": ("an obstacle the laser saw", (
     "--seed 3452013206 --start=2.074111662314471,0.833137776889477,-0.14630440375898068 --door "
     "width=0.845533583347984 --door height=1.9036070820648625 --door thickness=0.0514231538792992 --door "
     "mass=52.82367552499032 --door hinge=left --door opens=pull --door handle_height=1.1772657471100865 "
@@ -483,32 +486,27 @@ OBSTACLE_BESIDE_THE_SWING = (
     "friction=4.997955495631805 --door closer=0.9011848669122917 --door latch=true --door "
     "release_angle=0.2902671930534363 --door lever_stiffness=4.340285615455017 --fault "
     "path_obstacle:at=2.419433929803373,distance=1.3314942464136401"
-)
-
-
-def test_an_obstacle_the_laser_saw_stops_the_pull_before_the_arm_meets_it(capsys):
-    out = _run(OBSTACLE_BESIDE_THE_SWING, capsys)
-    assert out["status"] == "FAILURE" and "an obstacle the laser saw" in out["reason"], out["reason"]
-    assert out["peak_force_n"] <= 88.0
-
-
-# A push door's base followed the leaf into the doorway and pressed the UR10's forearm on the
-# casing at 29 deg: the wrist felt 10 N while the hand stood 6 mm off its commanded pose for 12 s,
-# then the forearm slipped off and the grasp took it, 9 -> 124 N in a sample (depth_dropout
-# episode 217 of fault campaign seed 191). The arm's joint torques tell: a safe "arm held" at once.
-FOREARM_ON_THE_CASING = (
+    )),
+    # A push door's base followed the leaf into the doorway and pressed the UR10's forearm on the
+    # casing at 29 deg: the wrist felt 10 N while the hand stood 6 mm off its commanded pose for 12
+    # s, then the forearm slipped off and the grasp took it, 9 -> 124 N in a sample (depth_dropout
+    # episode 217 of fault campaign seed 191). The arm's joint torques tell: "arm held" at once.
+    "forearm-on-the-casing": ("arm held", (
     "--seed 889438050 --start=3.4960195283960784,-0.3330404429843532,-2.422396451479384 "
     "--door width=0.7412263297698347 --door height=2.1841918792551254 --door thickness=0.0489355272805376 "
     "--door mass=30.05292491211016 --door hinge=right --door opens=push --door handle_height=0.8764590894357907 "
     "--door handle_length=0.12239743454184632 --door damping=13.79652803419884 --door friction=3.639095104597917 "
     "--door closer=4.823480564898063 --door latch=true --door release_angle=0.5835776082295616 "
     "--door lever_stiffness=3.9848839767748383 --fault depth_dropout:rate=0.48738078820324904"
-)
+    )),
+}
 
 
-def test_an_arm_held_by_what_the_wrist_does_not_feel_stops_the_opening(capsys):
-    out = _run(FOREARM_ON_THE_CASING, capsys)
-    assert out["status"] == "FAILURE" and "arm held" in out["reason"], out["reason"]
+@pytest.mark.parametrize("case", sorted(UNFELT_CASES))
+def test_what_presses_on_the_arm_stops_the_opening_within_the_limit(case, capsys):
+    words, args = UNFELT_CASES[case]
+    out = _run(args, capsys)
+    assert out["status"] == "FAILURE" and words in out["reason"], out["reason"]
     assert out["peak_force_n"] <= 88.0
 
 

@@ -103,10 +103,10 @@ class _OpenLaw(ForceLaw):
         self._arm_only = False  # after an impact or a stop: the base halts, the arm alone holds the hand
         self._following = False  # arm only since, the base on the follow servo
         self._impact: tuple[float, float, float] | None = None  # (t, door angle deg, rise N) of the last impact
-        self._braced: float | None = None  # the speed scale before a one-sample jump braced the hand
-        self._brace_level = 0.0  # N, |F| before that jump (the median of the three samples before it)
+        # A one-sample jump that braced the hand: (the speed scale before it, |F| before it (the
+        # median of the three samples before), the jump (N)); None when not braced.
+        self._braced: tuple[float, float, float] | None = None
         self._norms = [0.0, 0.0, 0.0]  # N, |F| of the last three tared samples
-        self._brace_jump = 0.0  # N, the jump
         self._f_prev = np.zeros(3)  # N, the last tared sample (world)
         # Travel of the hand along its path (m, horizontal): a 90 deg opening sweeps about
         # radius * pi/2 whatever the hinge estimate does; see AdaptiveOpen.
@@ -224,23 +224,25 @@ class _OpenLaw(ForceLaw):
         rise2 = sample.rise + sample.rise_before
         two_up = sample.rise > 10.0 and sample.rise_before > 10.0
         held_up = False  # the jump that braced the hand held: an impact's
+        f_tared = math.hypot(*sample.tared_world)
         if self._braced is not None and not two_up:
-            if math.hypot(*sample.tared_world) - self._brace_level < 0.5 * self._brace_jump:
+            scale_before, level_before, jump_up = self._braced
+            if f_tared - level_before < 0.5 * jump_up:
                 # The jump of one sample was not followed by another, and |F| came back: a
                 # spike of the sensor. The speed comes back at once (the lead the brace took
                 # regrows in a tick or two).
-                scale = self._scale = max(scale, min(self._braced, governed))
+                scale = self._scale = max(scale, min(scale_before, governed))
             else:
                 # Not back either: a leaf that met an obstacle rings on it, and the sample after
                 # the jump fell a little (21 -> 50 -> 38 N) before the next rose again (70, 87 N).
                 # Read as a spike, full speed came back for that tick and the impact was seen a
                 # tick later, the base still backing: 114.5 N raw, 90.6 N conditioned (blocked_door
                 # episode 139, fault campaign seed 197).
-                held_up, rise2 = True, self._brace_jump
+                held_up, rise2 = True, jump_up
         self._braced = None
         jump, self._f_prev = sample.tared_world - self._f_prev, sample.tared_world
         level = sorted(self._norms)[1]  # |F| before this sample (a dip of one sample left out)
-        self._norms = self._norms[1:] + [math.hypot(*sample.tared_world)]
+        self._norms = self._norms[1:] + [f_tared]
         if sample.rise > self.BRACE_RISE and sample.rise_before <= 10.0 and not self._arm_only \
                 and _against(jump, out.v_ref, self.BRACE_COS):
             # One sample up by BRACE_RISE or more, after a flat one, and against the hand's way:
@@ -252,9 +254,7 @@ class _OpenLaw(ForceLaw):
             # brace while the leaf swings loads the grasp by itself (30-45 N for two or three
             # samples), and braced on every spike of a spike train, pulls peaked 15-26 N higher.
             self.p_cmd = T_world_hand[:3, 3].copy()
-            self._braced, scale, self._scale = scale, 0.0, 0.0
-            self._brace_jump = sample.rise
-            self._brace_level = level
+            self._braced, scale, self._scale = (scale, level, sample.rise), 0.0, 0.0
         if (held_up or two_up and rise2 > self.REFLEX_RISE) and not self._arm_only:
             # Two samples up, one after the other (a spike of the sensor is one sample): an impact.
             # Each of the two, not their sum: a spike that dips |F| is one sample down and the

@@ -100,7 +100,7 @@ class ForceLaw:
     # casing as a push door's base followed it into the doorway: the wrist felt 10 N while the
     # hand stood 6 mm off its commanded pose for 12 s, then the link slipped off and the grasp
     # took it, 9 -> 124 N in a sample (depth_dropout episode 217, fault campaign seed 191).
-    # Nothing touching the arm: 2.5 N m at most (the estimate's noise).
+    # Nothing touching the arm: 2.4 N m at most over whole missions (the estimate's noise).
     HELD_TORQUE = 15.0
     HELD_S = 0.02
     _held_since: float | None = None

@@ -33,8 +33,8 @@ MAX_BASE_ACCEL = 0.5  # m/s^2
 MAX_BASE_YAW_ACCEL = 1.0  # rad/s^2
 # A protective stop (a stop under load: an impact, the force limit) brakes harder than the ramp:
 # about half of what the wheels' grip allows (0.5 g at a friction of 0.5). At the ramp's 0.5 m/s^2
-# a base backing at 0.14 m/s when a pulled leaf stopped dead coasted 2 cm and dragged the held hand
-# from 64 to 121 N in a sample (blocked_door episode 223 of fault campaign seed 191). An
+# a base backing at 0.14 m/s when a pulled leaf stopped dead still backed at 0.06 m/s 0.16 s later,
+# and dragged the held hand from 64 to 121 N in a sample (blocked_door episode 223 of fault campaign seed 191). An
 # assumption: the MiR200's own braking figures are not in our references.
 MAX_BASE_BRAKE = 2.5  # m/s^2
 MAX_BASE_YAW_BRAKE = 5.0  # rad/s^2, as many times the yaw ramp's

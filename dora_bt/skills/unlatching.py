@@ -168,6 +168,11 @@ class _UnlatchLaw(ForceLaw):
     # door follows at give_speed under the hinge's friction (1-2 s, ramp included).
     TEST_S = 5.0
     LOST_WIDTH = 0.006  # m: fingers closed below this hold nothing (AdaptiveOpen's lost_width)
+    # rad/s: the ease-off from a stop. The hand is held on all sides there (a latched leaf,
+    # a lever at its stop), and moving its set-point back at the press's 0.6 rad/s loaded
+    # it across the press: 83 -> 94 N on a locked push door (fault seed 199, episode 138);
+    # at 0.1 rad/s, 84 N, and no locked door of five fault campaigns over 85 N.
+    EASE_RATE = 0.1
 
     def __init__(self, skill: Unlatch, robot: Robot, settle: bool = False):
         self.skill, self.robot = skill, robot
@@ -253,7 +258,7 @@ class _UnlatchLaw(ForceLaw):
             self._fail("lost_grasp", f"grasp lost: {grip.message}, the bar slipped out of the fingers")
             return self.T_goal, False
         if self.phase == "retare" and self._ease_to is not None:
-            self.theta = max(self._ease_to, self.theta - sk.rate * dt)
+            self.theta = max(self._ease_to, self.theta - self.EASE_RATE * dt)
             self.T_goal = self._pose(self.theta)
             if self.theta <= self._ease_to:
                 self._ease_to = None
@@ -358,7 +363,7 @@ class _UnlatchLaw(ForceLaw):
         else:
             self.events.append(f"lever at its stop at about {math.degrees(self.theta):.0f} deg")
         self.at_stop = True
-        # Ease off the stop before testing, at the press's rate during the retare's settling: a
+        # Ease off the stop before testing, at EASE_RATE during the retare's settling: a
         # set-point stepped 3 deg back at once jerked the arm (75 -> 90 N for a tick, locked doors).
         self._ease_to = max(0.0, self.theta - 0.05)
         self.target_theta = self._ease_to

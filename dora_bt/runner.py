@@ -222,8 +222,12 @@ def execute(root, world, *, time_limit: float | None = None, record: str | Path 
     events = events if events is not None else TickEvents()
     peak_angle = PeakDoorAngle(world)
     post_tick = [events, peak_angle] + ([front] if front is not None else [])
-    passage = Passage(world) if any(getattr(n, "bt_id", type(n).__name__) == "PassThrough"
-                                    for n in root.iterate()) else None
+    if any(getattr(n, "bt_id", type(n).__name__) == "PassThrough" for n in root.iterate()):
+        passage = Passage(world)
+    elif front is None and world.scene.doors:
+        passage = Passage(world, through=False)  # base_contact_ticks: did the base touch the door?
+    else:
+        passage = None
     if passage is not None:
         post_tick.append(passage)
     recorder = None
@@ -502,24 +506,31 @@ class Passage:
     """Scoring a pass through the doorway (a tree with a ``PassThrough`` node), from the
     simulator's truth after every tick: the smallest distance between the base's hull and
     the door's leaf, casing and wall (``clearance_min_m``), the ticks on which the base
-    touched one of them, and at the end whether the whole footprint stands past the
-    wall's far face on the side the robot did not start on (``passed_through``)."""
+    touched one of them (``base_contact_ticks``), and at the end whether the whole footprint
+    stands past the wall's far face on the side the robot did not start on
+    (``passed_through``). With ``through=False`` (every other door mission), the contact
+    ticks alone: a base that drove into the leaf it was opening."""
 
-    def __init__(self, world):
-        self.world = world
+    def __init__(self, world, through: bool = True):
+        self.world, self.through = world, through
         self.clearance = float("inf")
         self.contact_ticks = 0
         corners = world.truth.base_in_door_frame()
         self.start_side = 1.0 if float(np.mean(corners[:, 1])) > 0 else -1.0
 
     def __call__(self, tree) -> None:
-        clearance, touching = self.world.truth.base_door_clearance()
-        self.clearance = min(self.clearance, clearance)
+        if self.through:
+            clearance, touching = self.world.truth.base_door_clearance()
+            self.clearance = min(self.clearance, clearance)
+        else:
+            touching = self.world.truth.base_touches_door()
         self.contact_ticks += int(touching)
 
     def figures(self) -> dict:
         from .world.door import WALL_THICKNESS
 
+        if not self.through:
+            return {"base_contact_ticks": self.contact_ticks}
         y = self.world.truth.base_in_door_frame()[:, 1] * -self.start_side  # > 0: on the far side
         return {
             "passed_through": bool(np.min(y) > WALL_THICKNESS / 2),

@@ -510,6 +510,28 @@ def test_what_presses_on_the_arm_stops_the_opening_within_the_limit(case, capsys
     assert out["peak_force_n"] <= 88.0
 
 
+# A push door's base follows the hand into the doorway. On a 0.72 m leaf it drove on into the leaf
+# at 80 deg and loaded the hand from 18 to 88 N in 60 ms, 25 ticks in contact (clean campaign seed
+# 33, episode 494; 101.7 N on the code of that campaign). The base now keeps clear of the leaf as
+# the robot believes it to stand, and the arm pushes on alone.
+PUSH_INTO_THE_DOORWAY = (
+    "--seed 3306984626 --start=4.258492358212166,-0.8965019966418724,-0.3389792810893595 --door "
+    "width=0.7193073674481436 --door height=2.0322676704694405 --door thickness=0.04991197691607399 --door "
+    "mass=44.01186231125319 --door hinge=right --door opens=push --door handle_height=1.1357752032538606 "
+    "--door handle_length=0.15261366370369517 --door damping=7.159047541587244 --door friction=6.3119028147361345 "
+    "--door closer=0.9689378973516634 --door latch=true --door release_angle=0.6685561674005605 --door "
+    "lever_stiffness=3.2080425089194207 --look wall=0.8207221109963346,0.8788417028742673,0.7093226723080784 "
+    "--look casing=0.8857256090169001,0.5051794433724894,0.979433648721423 --look "
+    "leaf=0.7780563263861274,0.6913803040825801,0.368753956633028 --look "
+    "handle=0.6791892357623662,0.2220934478084668,0.5998016324705446 --noise depth_k=0.005983134426612496")
+
+
+def test_a_push_doors_following_base_keeps_off_the_leaf(capsys):
+    out = _mission(PUSH_INTO_THE_DOORWAY, capsys)
+    assert out["base_contact_ticks"] == 0  # by the simulator's truth, every tick
+    assert out["peak_force_n"] <= 88.0
+
+
 def test_points_clearance_is_the_gap_between_the_points_and_the_nearest_box_seen_from_above():
     from dora_bt.skills.opening import points_clearance
 

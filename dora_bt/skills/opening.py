@@ -146,6 +146,15 @@ class _OpenLaw(ForceLaw):
         self._look_at = -math.inf  # s: the next time the laser is looked at (LOOK_PERIOD)
         self._clear_since: float | None = None
         self._recheck_at = -math.inf  # s: the next time _room measures the clearance
+        # A pushed leaf swings away from the robot, and the base follows it into the doorway:
+        # there the base keeps clear of the leaf (_base_room), the arm pushing on alone. The
+        # base drove on into a 0.72 m leaf at 80 deg and loaded the hand from 18 to 88 N in
+        # 60 ms (clean campaign seed 33, episode 494).
+        self.base_guard = tg.opens == "push" and skill.base == "follow" and skill.clearance_stop > 0 \
+            and hasattr(robot, "body_boxes")
+        self.base_clearance = math.inf  # m, the base to the leaf as believed (push doors)
+        self._base_recheck_at = -math.inf
+        self._base_stopped = False
 
     def _look_for_obstacles(self, p_hinge: np.ndarray) -> None:
         """Adds the laser's returns that neither the map nor the leaf explains (world, 2 cm
@@ -347,7 +356,7 @@ class _OpenLaw(ForceLaw):
         # its set-point held where the hand was (blocked_door episode 91, fault campaign seed 151).
         halted = (self._impact is not None or self._braced is not None) and scale < 0.5
         if follows and not halted and (self.skill.base == "follow" or scale >= 0.5):
-            self._follow(T_world_hand)
+            self._follow(T_world_hand, self._base_room(t, T_world_hand, out) if self.base_guard else 1.0)
         elif follows:
             self.robot.command_base(0.0, 0.0)
         return T, whole_body
@@ -366,18 +375,13 @@ class _OpenLaw(ForceLaw):
         sk = self.skill
         if t < self._recheck_at:
             return 1.0  # the leaf cannot have come within clearance_slow yet (see below)
-        d = (T_world_hand[:3, 3] - out.p_hinge_est)[:2]
-        r2 = float(d @ d)
-        a = math.sqrt(max(r2 - self._standoff ** 2, 1e-6))
-        b = self._standoff * self._face_side
-        u = (a * d - b * np.array([-d[1], d[0]])) / max(r2, 1e-9)
+        a, u, edge = self._leaf(T_world_hand, out)
         boxes = {k: v for k, v in self.robot.body_boxes().items() if k in sk.clearance_parts}
         # The leaf's outer part only, from INNER m inside the hand to the free edge: the part that
         # sweeps the widest arc towards the robot, and where the estimate holds. Nearer the hinge
         # it does not: with the hinge estimate 50 % off, the whole leaf read 0 cm from the base.
         inner = max(0.0, a - self.INNER)
         p_inner = out.p_hinge_est[:2] + inner * u
-        edge = min(max(self._width, a + self._beyond - self.EDGE_AGREE), a + self._beyond + self.EDGE_AGREE)
         self.clearance, self.clearance_part = leaf_clearance(boxes, p_inner, u, edge - inner)
         self.clearance_to = "the leaf"
         if self._watch is not None and t >= self._look_at:
@@ -412,12 +416,46 @@ class _OpenLaw(ForceLaw):
             self._stop(T_world_hand, "clearance", f"{self._clear_text(out)} for {sk.stall_s:.0f} s: {why}", t)
         return 0.0
 
+    def _leaf(self, T_world_hand: np.ndarray, out: ControlOutput) -> tuple[float, np.ndarray, float]:
+        """The leaf as the robot believes it to stand, seen from above: (the hand's distance
+        along it from the hinge estimate (m), its unit direction (2,), the free edge's distance
+        (m)). Its face through the hinge estimate, turned so that the hand stands ``standoff`` in
+        front of it; the free edge a backset beyond the spindle (see __init__)."""
+        d = (T_world_hand[:3, 3] - out.p_hinge_est)[:2]
+        r2 = float(d @ d)
+        a = math.sqrt(max(r2 - self._standoff ** 2, 1e-6))
+        b = self._standoff * self._face_side
+        u = (a * d - b * np.array([-d[1], d[0]])) / max(r2, 1e-9)
+        edge = min(max(self._width, a + self._beyond - self.EDGE_AGREE), a + self._beyond + self.EDGE_AGREE)
+        return a, u, edge
+
+    def _base_room(self, t: float, T_world_hand: np.ndarray, out: ControlOutput) -> float:
+        """A push door's: the speed scale (0-1) the leaf leaves the following base, 1 beyond
+        ``clearance_slow`` m of it, 0 at ``clearance_stop``. The whole leaf as believed, from the
+        hinge out: in the doorway the base passes the part by the hinge too. Stopped, the base
+        stands and the arm pushes on alone, within its reach."""
+        sk = self.skill
+        if t < self._base_recheck_at:
+            return 1.0
+        _, u, edge = self._leaf(T_world_hand, out)
+        base = {k: v for k, v in self.robot.body_boxes().items() if k == "base"}
+        self.base_clearance, _ = leaf_clearance(base, out.p_hinge_est[:2], u, edge)
+        if self.base_clearance > sk.clearance_slow:
+            self._base_recheck_at = t + (self.base_clearance - sk.clearance_slow) / self.CLOSING_SPEED
+        room = min(1.0, max(0.0, (self.base_clearance - sk.clearance_stop) / (sk.clearance_slow - sk.clearance_stop)))
+        if room == 0.0 and not self._base_stopped:
+            self.events.append(f"the leaf {self.base_clearance * 100:.1f} cm from the robot's base at "
+                               f"{math.degrees(out.door_angle_est):.0f} deg (estimated): the base stops, "
+                               f"the arm pushes on")
+        self._base_stopped = room == 0.0
+        return room
+
     def _clear_text(self, out: ControlOutput) -> str:
         part = self.clearance_part.replace("_", " ")
         return (f"{self.clearance_to} {self.clearance * 100:.1f} cm from the robot's {part} "
                 f"at {math.degrees(out.door_angle_est):.0f} deg (estimated)")
 
-    def _follow(self, T_world_hand: np.ndarray) -> None:
+    def _follow(self, T_world_hand: np.ndarray, room: float = 1.0) -> None:
         """Base servo (no sideways motion) that keeps the hand between ``reach`` m
         ahead of the base centre and within ``bearing_max`` rad of its heading: backs
         off and turns as a pulled door comes, drives into the doorway behind a pushed
@@ -428,10 +466,11 @@ class _OpenLaw(ForceLaw):
         alone (no bound) left the hand 0.5 m ahead and 0.75 m to the side on a 1.2 m
         door, the elbow straight at 90 deg and the force limit tripped (67-83 N on
         random rooms); turning the base once the bearing passes 40 deg keeps the arm
-        bent (peaks 13-47 N on the same rooms)."""
+        bent (peaks 13-47 N on the same rooms). ``room`` (0-1) scales its speed and turn rate
+        (:meth:`_base_room`)."""
         sk = self.skill
         follow_base(self.robot, T_world_hand[:3, 3], sk.reach, sk.bearing_max, gain=sk.base_gain,
-                    speed=sk.base_speed, turn_rate=sk.base_turn_rate)
+                    speed=sk.base_speed * room, turn_rate=sk.base_turn_rate * room)
 
 
 def follow_base(robot: Robot, p_hand_world: np.ndarray, reach: tuple[float, float], bearing_max: float, *,

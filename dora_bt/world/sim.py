@@ -984,21 +984,34 @@ class GroundTruth:
         """(the smallest distance, m, between the base's hull and the door's leaf, casing or
         the wall round the doorway, capped at ``reach``; whether the base touches any of
         them now). Scoring only: a robot passing a doorway must touch neither."""
+        m, d = self._w.model, self._w.data
+        _, pairs = self._door_geoms(index)
+        clearance = min(mujoco.mj_geomDistance(m, d, b, o, reach, None) for b, o in pairs)
+        return float(clearance), self.base_touches_door(index)
+
+    def _door_geoms(self, index: int) -> tuple[set, list]:
+        """(the door's leaf, casing and wall geoms; every (base geom, one of them) pair)."""
         w = self._w
-        m, d = w.model, w.data
+        m = w.model
         if self._passage is None or self._passage[0] != index:
             door = w.scene.doors[index]
             base = [g for g in range(m.ngeom) if m.geom_bodyid[g] == w._base_body and m.geom_contype[g]]
             others = [m.geom(f"{door.prefix}leaf").id] + [m.geom(n).id for n in door.static_boxes]
-            self._passage = (index, base, set(others), [(b, o) for b in base for o in others])
-        _, base, others, pairs = self._passage
-        clearance = min(mujoco.mj_geomDistance(m, d, b, o, reach, None) for b, o in pairs)
-        touching = any(
-            (c.geom1 in others and m.geom_bodyid[c.geom2] == w._base_body)
-            or (c.geom2 in others and m.geom_bodyid[c.geom1] == w._base_body)
-            for c in d.contact[: d.ncon]
-        ) if d.ncon else False
-        return float(clearance), bool(touching)
+            self._passage = (index, set(others), [(b, o) for b in base for o in others])
+        return self._passage[1], self._passage[2]
+
+    def base_touches_door(self, index: int = 0) -> bool:
+        """Whether the base touches the door's leaf, casing or the wall round the doorway
+        now (a contact of MuJoCo's). Scoring only."""
+        w = self._w
+        m, d = w.model, w.data
+        if not d.ncon:
+            return False
+        others, _ = self._door_geoms(index)
+        geom1, geom2 = d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]
+        body1, body2 = m.geom_bodyid[geom1], m.geom_bodyid[geom2]
+        return any((g1 in others and b2 == w._base_body) or (g2 in others and b1 == w._base_body)
+                   for g1, g2, b1, b2 in zip(geom1.tolist(), geom2.tolist(), body1.tolist(), body2.tolist()))
 
     def base_in_door_frame(self, index: int = 0) -> np.ndarray:
         """(4, 2): the base footprint's corners in the door's frame (x along the wall, y

@@ -40,6 +40,11 @@ class Unlatch(LawSkill):
        ``TEST_S`` s found no give either: a latched door held just under ``give_force``
        does not stop the test by itself, and the bar creeps out of the fingers.
 
+    ``timeout`` (s) covers every step to ``max_angle``: six tests of up to ``TEST_S`` s, each
+    with its press, settling and return (20 s timed a locked door out in its fifth test,
+    at the lever's stop, before it could say "latch did not release": fault campaign seed
+    211, episode 330).
+
     Success once the door gave; the hand holds there (``T_pressed``), lever pressed.
     Failure, after letting go and backing off, when the door does not give with the
     lever at its stop or ``max_angle`` (``"latch did not release"``), when the lever's
@@ -56,7 +61,7 @@ class Unlatch(LawSkill):
 
     def __init__(self, target: DoorTarget, angle: float = 0.5, rate: float = 0.6, yaw: float | None = None,
                  step: float = 0.15, max_angle: float = 1.3, press_force: float = 70.0, give_force: float = 30.0,
-                 give_travel: float = 0.02, give_speed: float = 0.02, backoff: float = 0.12, timeout: float = 20.0):
+                 give_travel: float = 0.02, give_speed: float = 0.02, backoff: float = 0.12, timeout: float = 45.0):
         super().__init__()
         if not 0 < angle <= max_angle:
             raise InvalidSpec("Unlatch", "angle", angle, f"in (0, max_angle={max_angle}] rad")

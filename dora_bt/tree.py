@@ -54,6 +54,7 @@ DORA_NODES = (
     "Unlatch",
     "AdaptiveOpen",
     "OpensBy",
+    "DoorAjar",
     "PushLeaf",
     "Release",
     "FaultIs",

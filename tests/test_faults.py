@@ -184,7 +184,9 @@ EXPECTED = {
     "ft_bias_step:at=22,force=35": ("SUCCESS", ""),
     "ft_spikes:rate=4,magnitude=80": ("SUCCESS", ""),
     "ft_dead:at=5": ("FAILURE", "F/T sensor silent"),
-    "grasp_slip:angle=20,friction=0,duration=30": ("FAILURE", "grasp lost"),
+    # slippery for good: the regrasp slips too; slippery for a while: the regrasp after it holds
+    "grasp_slip:angle=20,friction=0,duration=600": ("FAILURE", "grasp lost"),
+    "grasp_slip:angle=20,friction=0,duration=5": ("SUCCESS", ""),
     "locked_door": ("FAILURE", "latch did not release"),
     "blocked_door:angle=45": ("FAILURE", "door blocked"),
     "door_pushback:angle=40,torque=30,duration=1.5": ("SUCCESS", ""),

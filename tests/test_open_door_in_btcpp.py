@@ -63,7 +63,7 @@ def test_btcpp_verifies_the_file_as_it_is(model):
     # BehaviorTree.CPP's VerifyXML: node IDs, children counts, SubTree IDs (the binding's
     # register_behavior_tree_from_file cannot take a path: it lacks pybind11's filesystem caster)
     factory.register_behavior_tree_from_text(DEFAULT_TREE.read_text())
-    assert set(factory.registered_behavior_trees()) == {"OpenDoor", "SearchByTurning", "GraspAndOpen"}
+    assert set(factory.registered_behavior_trees()) == {"OpenDoor", "SearchByTurning", "GraspAndOpen", "BackToTheDoor"}
 
 
 def tick_once_in_btcpp(model, xml) -> list[str]:
@@ -106,14 +106,18 @@ def test_btcpp_pushes_the_leaf_when_the_target_is_not_by_the_handle(model):
 def test_the_mission_structure_runs_as_in_btcpp(model):
     """The mission's control flow with scripted outcomes, tick by tick in both engines: the
     first look fails and the robot turns; the first grasp misses and is retried; the first
-    opening loses the grasp, the fault is seen and the second attempt succeeds."""
+    opening loses the grasp, the door was not ajar, the fault is seen; the way back to the
+    stand-off is refused (the robot in the doorway), it backs out first, folds the arm, does
+    not see the door again (and keeps it as it was), and the second attempt succeeds."""
     from conformance.btcpp_runner import run_btcpp
     from conformance.dora_runner import run_dora
 
     scripts = {
         "DetectDoor": "RRFRRS", "SearchTurn": "RRS", "RemeasureIfAtEdge": "RS", "NavigateToDoor": "RRS",
         "DetectHandle": "RS", "ApproachHandle": "RS", "LookAtHandle": "RS", "Grasp": "RFRS", "Unlatch": "RS", "AdaptiveOpen": "RRFRRS",
-        "ByHandle": "S", "PushLeaf": "RS", "GraspWasLost": "S", "BackToDoor": "RS", "ReleaseHandle": "RS", "StepBack": "S",
+        "ByHandle": "S", "PushLeaf": "RS", "GraspWasLost": "S", "ReleaseHandle": "RS", "StepBack": "S",
+        "PushDoorAjar": "F", "WasByHandle": "S", "ToTheStandOff": "F", "BackOut": "RS", "ThenToTheStandOff": "RS",
+        "FoldTheArm": "RS", "DetectDoorAgain": "RF",
     }
     xml, _ = stripped_tree(model)
     root = ET.fromstring(xml)

@@ -21,13 +21,25 @@
         <!-- A door at the image edge or seen obliquely is measured again from in front of it. -->
         <RemeasureIfAtEdge name="RemeasureIfAtEdge" door="{door_seen}" refined="{door}"/>
         <Navigate name="NavigateToDoor" target="{door}" distance="2.5"/>
-        <!-- Open; if the grasp slips during the opening, drive back and do it again once. -->
+        <!-- Open; if the grasp slips during the opening, drive back, look at the door again
+             (the leaf has moved) and do it again once. A push door found ajar whose opening by
+             the handle failed (a grasp missed or lost, the arm held) is pushed open by its leaf
+             instead, however far open it stands now. -->
         <Fallback name="OpenOrRegrasp">
-          <SubTree ID="GraspAndOpen" name="FirstAttempt" door="{door}" fault="{fault}"/>
+          <SubTree ID="GraspAndOpen" name="FirstAttempt" door="{door}" fault="{fault}" target="{target}"
+                   leaf_above="40"/>
+          <Sequence name="PushTheLeafInstead">
+            <DoorAjar name="PushDoorAjar" target="{target}" opens="push"/>
+            <OpensBy name="WasByHandle" target="{target}" by="handle"/>
+            <SubTree ID="BackToTheDoor" name="LeafBackToDoor" door="{door}"/>
+            <SubTree ID="GraspAndOpen" name="LeafAttempt" door="{door}" fault="{fault}" target="{target}"
+                     leaf_above="0"/>
+          </Sequence>
           <Sequence name="RegraspAfterSlip">
             <FaultIs name="GraspWasLost" fault="{fault}" kind="lost_grasp"/>
-            <Navigate name="BackToDoor" target="{door}" distance="2.5"/>
-            <SubTree ID="GraspAndOpen" name="SecondAttempt" door="{door}" fault="{fault}"/>
+            <SubTree ID="BackToTheDoor" name="RegraspBackToDoor" door="{door}"/>
+            <SubTree ID="GraspAndOpen" name="SecondAttempt" door="{door}" fault="{fault}" target="{target}"
+                     leaf_above="40"/>
           </Sequence>
         </Fallback>
         <Release name="ReleaseHandle" backoff="0.15"/>
@@ -51,10 +63,30 @@
   <!-- Re-detect from close up, stand off in front of the handle, grasp (retry a miss),
        unlatch, open with the adaptive law; or push a leaf too far open to grasp.
        AdaptiveOpen and PushLeaf stop safely on the force limit. -->
+  <!-- Back to the stand-off in front of the door after a failed opening: out of the doorway
+       first where the robot ended in it (the planner starts nowhere near an obstacle), the arm
+       folded home there, then measure the door again, its leaf where it stands now (kept as it
+       was if not seen). -->
+  <BehaviorTree ID="BackToTheDoor">
+    <Sequence name="BackToTheDoorSteps">
+      <Fallback name="DriveBack">
+        <Navigate name="ToTheStandOff" target="{door}" distance="2.5"/>
+        <Sequence name="OutOfTheDoorwayFirst">
+          <BackUp name="BackOut" distance="0.6"/>
+          <Navigate name="ThenToTheStandOff" target="{door}" distance="2.5"/>
+        </Sequence>
+      </Fallback>
+      <Release name="FoldTheArm" backoff="0.05" home="true"/>
+      <Fallback name="LookAgain">
+        <DetectDoor name="DetectDoorAgain" frames="3" door="{door}"/>
+        <AlwaysSuccess name="AsSeenBefore"/>
+      </Fallback>
+    </Sequence>
+  </BehaviorTree>
   <BehaviorTree ID="GraspAndOpen">
     <Sequence name="GraspAndOpenSteps">
       <DetectHandle name="DetectHandle" frames="3" door="{door}" handle="{handle}" hinge="{hinge}" target="{target}"
-                    measured="{door_close}" push_leaf="true"/>
+                    measured="{door_close}" push_leaf="true" leaf_above="{leaf_above}"/>
       <!-- On arrival, the door's face is measured again: wheels that slipped on the way show. -->
       <NavigateToHandle name="ApproachHandle" target="{target}" door="{door_close}" corrected="{target}"/>
       <!-- A door is grasped by its handle; a push door left too far open to grasp it

@@ -12,6 +12,7 @@ from .manipulation import AdaptiveOpen as AdaptiveOpen
 from .manipulation import FaultIs as FaultIs
 from .manipulation import Grasp as Grasp
 from .manipulation import OpensBy as OpensBy
+from .manipulation import DoorAjar as DoorAjar
 from .manipulation import PushLeaf as PushLeaf
 from .manipulation import Release as Release
 from .manipulation import Unlatch as Unlatch

@@ -6,11 +6,14 @@ of a chain), ``terminate`` aborts the running skill when a parent preempts.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from py_trees.ports import PortInformation
 
 from .. import skills
 from ..control import AdaptiveConfig
+from ..errors import DoraError
 from .base import RobotBehaviour, Status, parameter
 
 
@@ -213,14 +216,45 @@ class OpensBy(RobotBehaviour):
         return Status.SUCCESS if by == self.get_input("by") else Status.FAILURE
 
 
-class Release(SkillChain):
-    """Open the fingers, back off along the approach axis, return the arm home."""
+class DoorAjar(RobotBehaviour):
+    """Condition: SUCCESS when ``target`` (a DoorTarget) was measured ajar, its leaf
+    turned from closed (:attr:`dora_bt.skills.DoorTarget.initial_angle` > 0), and it opens
+    the way ``opens`` says (``"push"``, ``"pull"`` or ``"any"``)."""
 
-    INPUT_PORTS = {"backoff": parameter(float, 0.15, "back off along the approach axis (m)")}
+    NODE_TYPE = "Condition"
+    INPUT_PORTS = {
+        **_TARGET,
+        "opens": parameter(str, "any", "'push', 'pull' or 'any'"),
+    }
+    OUTPUT_PORTS: dict = {}
+
+    def update(self) -> Status:
+        opens = self.get_input("opens")
+        if opens not in ("push", "pull", "any"):
+            raise DoraError(f"DoorAjar opens={opens!r}: expected 'push', 'pull' or 'any'")
+        target = self.input_or_none("target")
+        if target is None:
+            self.feedback_message = "no target"
+            return Status.FAILURE
+        ajar = target.initial_angle > 0.0 and opens in ("any", target.opens)
+        self.feedback_message = (f"a {target.opens} door, {math.degrees(target.initial_angle):.0f} deg open "
+                                 f"({'ajar' if ajar else 'not what is asked'})")
+        return Status.SUCCESS if ajar else Status.FAILURE
+
+
+class Release(SkillChain):
+    """Open the fingers and back off along the approach axis; with ``home``, then fold the
+    arm home (:class:`dora_bt.skills.ArmHome`), the wrist camera looking ahead again."""
+
+    INPUT_PORTS = {
+        "backoff": parameter(float, 0.15, "back off along the approach axis (m)"),
+        "home": parameter(bool, False, "then fold the arm home, the wrist camera looking ahead"),
+    }
     OUTPUT_PORTS: dict = {}
 
     def make_skills(self):
-        return [skills.Release(backoff=float(self.get_input("backoff")))]
+        chain = [skills.Release(backoff=float(self.get_input("backoff")))]
+        return chain + [skills.ArmHome()] if bool(self.get_input("home")) else chain
 
 
 class FaultIs(RobotBehaviour):

@@ -287,12 +287,15 @@ class DetectHandle(_FrameCollector):
 
     A door left ajar further than ``AJAR_MAX_DEG`` fails naming it, except, with
     ``push_leaf``, a push door up to ``LEAF_MAX_DEG``: its ``target`` then says
-    ``by="leaf"`` (:func:`target_on_leaf`), for :class:`dora_bt.behaviours.PushLeaf`."""
+    ``by="leaf"`` (:func:`target_on_leaf`), for :class:`dora_bt.behaviours.PushLeaf`.
+    ``leaf_above`` (deg) lowers the push door's ``AJAR_MAX_DEG``: ``open_door.xml`` pushes
+    by the leaf, however far open, a push door ajar whose opening by the handle failed."""
 
     INPUT_PORTS = {
         "door": PortInformation(data_type=perception.DoorEstimate, description="DoorEstimate from afar"),
         "frames": parameter(int, 5, "frames to fuse"),
         "push_leaf": parameter(bool, False, "a push door too far open to grasp: target its leaf (by='leaf') instead of failing"),
+        "leaf_above": parameter(float, 40.0, "with push_leaf: a push door open more than this (deg) is pushed by its leaf"),
     }
     OUTPUT_PORTS = {
         "handle": PortInformation(data_type=perception.HandleEstimate, required=False, description="HandleEstimate (world)"),
@@ -343,8 +346,11 @@ class DetectHandle(_FrameCollector):
             self.event(f"leaf {ajar.angle_deg:.0f} deg from the map's wall, its hinge {ajar.hinge_offset:+.2f} m and "
                        f"its free edge {ajar.free_edge_offset:+.2f} m off it: taken for odometry drift, not a door ajar")
         elif ajar is not None and ajar.angle_deg > self.AJAR_DEG:
-            by, why = ajar_plan(ajar.angle_deg, ajar.opens, bool(self.get_input("push_leaf")), self.AJAR_MAX_DEG,
-                                self.LEAF_MAX_DEG)
+            push_leaf = bool(self.get_input("push_leaf"))
+            most = dict(self.AJAR_MAX_DEG)
+            if push_leaf:
+                most["push"] = min(most["push"], float(self.get_input("leaf_above")))
+            by, why = ajar_plan(ajar.angle_deg, ajar.opens, push_leaf, most, self.LEAF_MAX_DEG)
             if by == "refuse":
                 self.feedback_message = why
                 self.event(self.feedback_message)

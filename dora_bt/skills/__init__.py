@@ -8,6 +8,7 @@ the skills see it), :mod:`.grasping`, :mod:`.unlatching`, :mod:`.opening`, :mod:
 re-exports them under the module's old name."""
 
 from .grasping import ApproachPreGrasp as ApproachPreGrasp
+from .grasping import ArmHome as ArmHome
 from .grasping import Grasp as Grasp
 from .grasping import MoveIn as MoveIn
 from .grasping import Release as Release

@@ -136,6 +136,31 @@ class Release(Skill):
         return SkillResult(r.status, f"{self.name}: backing off, {r.message}")
 
 
+class ArmHome(Skill):
+    """Fold the arm to its home posture (joint space, :meth:`Robot.command_arm_home`), the
+    wrist camera looking ahead as it did at the start; done once the joints have come to
+    rest (``REST`` rad/s, after ``MIN_S``). Where the hand is near something, back it off
+    first (:class:`Release`): the joints' way home does not look."""
+
+    name = "arm_home"
+    MIN_S = 0.5  # s before the joints' rest counts (they start from rest)
+    REST = 0.01  # rad/s
+
+    def __init__(self, timeout: float = 8.0):
+        super().__init__()
+        self.timeout = timeout
+
+    def _start(self, robot: Robot) -> None:
+        robot.run_hand_controller(None)
+        robot.command_arm_home()
+
+    def _poll(self, robot: Robot) -> SkillResult:
+        moving = float(np.max(np.abs(robot.joint_state().velocity)))
+        if robot.time - self.t_start < self.MIN_S or moving > self.REST:
+            return SkillResult(RUNNING, f"{self.name}: folding, joints at {moving:.2f} rad/s")
+        return SkillResult(SUCCESS, f"{self.name}: at home")
+
+
 def _let_go_text(release: SkillResult) -> str:
     """The end of a failure's reason: whether the hand let go cleanly."""
     return "let go" if release.status == SUCCESS else f"letting go failed ({release.message})"

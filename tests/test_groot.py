@@ -525,7 +525,8 @@ def test_btview_sees_detect_door_running_in_a_simulated_mission():
             try:
                 model = client.fetch_tree()
                 detect = [n.uid for n in model.roots[0].walk() if n.registration == "DetectDoor"]
-                assert len(detect) == 2  # SearchHere's and SearchAgain's
+                # SearchHere's and SearchAgain's, and the two BackToTheDoor instances' (the look again)
+                assert len(detect) == 4
                 seen = []
                 tick_until_done(tree, world.robot, 2.0, post_tick=[pub, lambda _tree: seen.append(client.poll().statuses)])
                 assert any(polled[detect[0]].status is NodeStatus.RUNNING for polled in seen)

@@ -84,7 +84,8 @@ def test_recording_has_every_tick_and_the_entities(mission):
     assert len(live) > len(ticks_of["/world/camera/image"])
     # Blackboard entities are named by their keys.
     board = {p for p in ticks_of if p.startswith("/tree/blackboard/")}
-    assert "/tree/blackboard/door" in board and "/tree/blackboard/FirstAttempt/target" in board
+    assert "/tree/blackboard/door" in board and "/tree/blackboard/FirstAttempt/handle" in board
+    assert "/tree/blackboard/target" in board  # FirstAttempt's target, remapped to the mission's
     assert not [p for p in board if "-" in p.rsplit("/", 1)[-1]]  # no py_trees UUIDs
     # The door angle series ends open.
     angles = _scalars(rrd, "/plots/angle/door_deg")

@@ -609,7 +609,10 @@ class AdaptiveOpen(LawSkill):
     ``stall_s`` is a fault (``"clearance"``: a base that cannot back away). An estimate that
     reads low (wheel slip, a door ajar taken for closed) otherwise swung the free edge into the
     upper arm at 97-102 deg (113-152 N in one sample, faster than any reflex); normal pulls end
-    with the upper arm 1-14 cm from the leaf. ``clearance_stop = 0`` turns it off.
+    with the upper arm 1-14 cm from the leaf. A pushed leaf swings away from the robot, and the
+    base following it into the doorway keeps clear of it the same way (:meth:`_OpenLaw._base_room`:
+    the base slows from ``clearance_slow`` and stands at ``clearance_stop``; the arm pushes on
+    alone). ``clearance_stop = 0`` turns both off.
 
     The force limit holds. The wrist's force is conditioned first
     (:class:`dora_bt.control.WrenchConditioner`: tared in the sensor frame, single-sample

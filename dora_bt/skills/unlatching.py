@@ -41,9 +41,9 @@ class Unlatch(LawSkill):
        does not stop the test by itself, and the bar creeps out of the fingers.
 
     ``timeout`` (s) covers every step to ``max_angle``: six tests of up to ``TEST_S`` s, each
-    with its press, settling and return (20 s timed a locked door out in its fifth test,
-    at the lever's stop, before it could say "latch did not release": fault campaign seed
-    211, episode 330).
+    with its press, settling and a return of up to ``RETURN_S`` (20 s timed a locked door out
+    in its fifth test, at the lever's stop, before it could say "latch did not release":
+    fault campaign seed 211, episode 330).
 
     Success once the door gave; the hand holds there (``T_pressed``), lever pressed.
     Failure, after letting go and backing off, when the door does not give with the
@@ -61,7 +61,7 @@ class Unlatch(LawSkill):
 
     def __init__(self, target: DoorTarget, angle: float = 0.5, rate: float = 0.6, yaw: float | None = None,
                  step: float = 0.15, max_angle: float = 1.3, press_force: float = 70.0, give_force: float = 30.0,
-                 give_travel: float = 0.02, give_speed: float = 0.02, backoff: float = 0.12, timeout: float = 45.0):
+                 give_travel: float = 0.02, give_speed: float = 0.02, backoff: float = 0.12, timeout: float = 60.0):
         super().__init__()
         if not 0 < angle <= max_angle:
             raise InvalidSpec("Unlatch", "angle", angle, f"in (0, max_angle={max_angle}] rad")
@@ -173,6 +173,7 @@ class _UnlatchLaw(ForceLaw):
     # door follows at give_speed under the hinge's friction (1-2 s, ramp included).
     TEST_S = 5.0
     LOST_WIDTH = 0.006  # m: fingers closed below this hold nothing (AdaptiveOpen's lost_width)
+    RETURN_S = 3.0  # s: a return from a give test that has not come back by then stays where it is
     # rad/s: the ease-off from a stop. The hand is held on all sides there (a latched leaf,
     # a lever at its stop), and moving its set-point back at the press's 0.6 rad/s loaded
     # it across the press: 83 -> 94 N on a locked push door (fault seed 199, episode 138);
@@ -199,6 +200,7 @@ class _UnlatchLaw(ForceLaw):
         self._ease_to: float | None = None  # rad: the lever angle an ease-off from the stop goes back to
         self._press: list[tuple[float, float]] = []  # (theta, |F|) of the press, from the start
         self._comply = np.zeros(3)  # m, the set-point's way along the bar (_follow_the_bar)
+        self._stay = np.zeros(3)  # m, the way a return did not come back (RETURN_S)
         self._p_test0: np.ndarray | None = None
         self._scale = 1.0
         self._over = 0
@@ -212,7 +214,7 @@ class _UnlatchLaw(ForceLaw):
 
     def _pose(self, theta: float, give: float = 0.0) -> np.ndarray:
         T = self.skill.pose_at(theta, give)
-        T[:3, 3] += self._comply
+        T[:3, 3] += self._comply + self._stay
         return T
 
     def _follow_the_bar(self, force: np.ndarray, dt: float) -> None:
@@ -331,6 +333,15 @@ class _UnlatchLaw(ForceLaw):
             # Back to the pressed pose, slowing as the force grows (a latch that re-engaged
             # while the door was pushed holds it: pulling back against it loads the hand).
             self.give = max(0.0, self.give - sk.give_speed * force_governor(f, self.NORM_CAP, margin=0.5) * dt)
+            if t - self._t_phase > self.RETURN_S and self.give > 0.0:
+                # Held near the limit on the way back (the pressed lever's load and the door's
+                # together), the governor crept: 6-14 s a return on a locked door, and the unlatch
+                # timed out before its last test (fault campaign seed 223, episodes 270 and 330).
+                # The set-point stays where the hand came back to; the next press starts there.
+                self.events.append(f"{self.give * 1e3:.0f} mm short of the pressed pose after {self.RETURN_S:.0f} s "
+                                   f"under {f:.0f} N: going on from there")
+                self._stay = self._stay + self.give * sk.target.n_open_world
+                self.give = 0.0
             self.T_goal = self._pose(self.theta, self.give)
             if self.give == 0.0 and t - self._t_phase > 0.2:
                 if self._stiff is not None:

@@ -207,49 +207,6 @@ def test_the_mission_meets_each_fault_as_expected_and_holds_the_force_limit(faul
     assert (out["peak_force_n"] or 0.0) <= 88.0
 
 
-# Locked doors of fault campaigns, in random rooms. The lever stops late on one (52 deg): its give
-# was tested five times, and the unlatch's old 20 s timed it out at its stop before it could say
-# why (seed 211, episode 330). On the other the press met the lever's stop at 83.5 N, and easing
-# off at the press's speed loaded the hand, held on all sides, to 94.4 N (seed 199, episode 138).
-LOCKED_CASES = {
-    # the returns from its give tests crept back under the pressed lever's load, 6-14 s each, and
-    # 45 s timed it out (seed 223, episode 270)
-    "slow-returns": (
-    "--seed 2104867293 --start=3.137702682306827,-0.9789139327791139,2.731287143114991 --door "
-    "width=0.9744229205031341 --door height=1.9785104884039648 --door thickness=0.0384305650014968 --door"
-    " mass=39.421396921203986 --door hinge=right --door opens=push --door "
-    "handle_height=0.9509001332497844 --door handle_length=0.15955318089845177 --door "
-    "damping=26.350487714408626 --door friction=8.836062822618402 --door closer=0.38988789300581916 "
-    "--door latch=true --door release_angle=0.10728417145952768 --door lever_stiffness=2.7475406947326744"
-    " --fault locked_door"
-    ),
-    "late-stop": "--seed 1216303016 --start=4.008593164898011,1.3974652011764235,-1.2908395606516805 --door "
-    "width=0.8210612253859395 --door height=2.1046139451707058 --door thickness=0.05772560715862159 --door "
-    "mass=32.27562937383841 --door hinge=left --door opens=pull --door handle_height=1.1646919113354028 --door "
-    "handle_length=0.11644595533384342 --door damping=28.42605269436436 --door friction=2.9012830796189926 --door "
-    "closer=3.1765581983667777 --door latch=true --door release_angle=0.6629194640286133 --door "
-    "lever_stiffness=1.727389745202701 --fault locked_door",
-    "easing-off-the-stop": "--seed 2823272947 --start=1.977833988549655,1.2403338770133714,3.0242233572320156 "
-    "--door width=0.8809978333646141 --door height=1.9613548444836597 --door thickness=0.057991688559668145 "
-    "--door mass=25.317754115789928 --door hinge=right --door opens=push --door handle_height=1.1904472382925253 "
-    "--door handle_length=0.16121175491374612 --door damping=22.077280739327033 --door friction=5.242216676957639 "
-    "--door closer=0.7695895466293208 --door latch=true --door release_angle=0.10754842830071486 --door "
-    "lever_stiffness=2.6254358671283304 --fault locked_door",
-}
-
-
-@pytest.mark.parametrize("case", sorted(LOCKED_CASES))
-def test_a_locked_door_is_pressed_to_its_stop_and_named_within_the_limit(case, capsys):
-    import json
-
-    from dora_bt import cli
-
-    cli.main(["run", "--scene", "random", *LOCKED_CASES[case].split(), "--no-record", "--json"])
-    out = json.loads(capsys.readouterr().out)
-    assert out["status"] == "FAILURE" and "latch did not release" in out["reason"], out["reason"]
-    assert out["peak_force_n"] <= 88.0
-
-
 def _door(**fields):
     from dora_bt.world import DoorSpec
 

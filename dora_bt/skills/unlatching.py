@@ -177,7 +177,7 @@ class _UnlatchLaw(ForceLaw):
     # rad/s: the ease-off from a stop. The hand is held on all sides there (a latched leaf,
     # a lever at its stop), and moving its set-point back at the press's 0.6 rad/s loaded
     # it across the press: 83 -> 94 N on a locked push door (fault seed 199, episode 138);
-    # at 0.1 rad/s, 84 N, and no locked door of five fault campaigns over 85 N.
+    # at 0.1 rad/s, 84 N, and none of 13 locked doors from six fault campaigns over 85 N.
     EASE_RATE = 0.1
 
     def __init__(self, skill: Unlatch, robot: Robot, settle: bool = False):

@@ -223,6 +223,14 @@ def _mission(args: str, capsys) -> dict:
     return out
 
 
+def _safe_stop(args: str, words: str, capsys) -> None:
+    """:func:`_run`, which must end in a FAILURE whose reason says ``words``, within the force
+    limit's 10 % (88 N)."""
+    out = _run(args, capsys)
+    assert out["status"] == "FAILURE" and words in out["reason"], out["reason"]
+    assert out["peak_force_n"] <= 88.0
+
+
 @pytest.mark.parametrize("case", sorted(PULL_CASES))
 def test_a_right_hinged_pull_sweeps_the_wrist_through_its_singularity(case, capsys):
     assert _mission(PULL_CASES[case], capsys)["peak_force_n"] <= 80.0
@@ -467,9 +475,7 @@ BLOCKED_CASES = {
 
 @pytest.mark.parametrize("case", sorted(BLOCKED_CASES))
 def test_a_blocked_door_stops_the_pull_within_the_limit(case, capsys):
-    out = _run(BLOCKED_CASES[case], capsys)
-    assert out["status"] == "FAILURE" and "door blocked" in out["reason"], out["reason"]
-    assert out["peak_force_n"] <= 88.0
+    _safe_stop(BLOCKED_CASES[case], "door blocked", capsys)
 
 
 # Locked doors of fault campaigns. Each must end "latch did not release" within the limit's 10 %.
@@ -506,9 +512,7 @@ LOCKED_CASES = {
 
 @pytest.mark.parametrize("case", sorted(LOCKED_CASES))
 def test_a_locked_door_is_pressed_to_its_stop_and_named_within_the_limit(case, capsys):
-    out = _run(LOCKED_CASES[case], capsys)
-    assert out["status"] == "FAILURE" and "latch did not release" in out["reason"], out["reason"]
-    assert out["peak_force_n"] <= 88.0
+    _safe_stop(LOCKED_CASES[case], "latch did not release", capsys)
 
 
 # Pulls and pushes that met what the wrist cannot feel: each ends in a safe FAILURE that says what
@@ -544,9 +548,7 @@ UNFELT_CASES = {
 @pytest.mark.parametrize("case", sorted(UNFELT_CASES))
 def test_what_presses_on_the_arm_stops_the_opening_within_the_limit(case, capsys):
     words, args = UNFELT_CASES[case]
-    out = _run(args, capsys)
-    assert out["status"] == "FAILURE" and words in out["reason"], out["reason"]
-    assert out["peak_force_n"] <= 88.0
+    _safe_stop(args, words, capsys)
 
 
 # A push door's base follows the hand into the doorway. On a 0.72 m leaf it drove on into the leaf

@@ -198,3 +198,43 @@ def test_a_leaf_that_does_not_give_stops_the_push_safely():
     assert "PushLeaf" in out["reason"] and ("door blocked" in out["reason"] or "force limit" in out["reason"]), out["reason"]
     assert out["max_door_angle_deg"] < 80.0
     assert (out["peak_force_n"] or 0.0) <= 88.0
+
+
+# Views of ajar campaigns in which the leaf was never found, or read the wrong way; the robot's
+# pose is where it stood, from the campaign's recorded frames.
+@pytest.mark.parametrize("spec, seed, start, angle, opens", [
+    # a pull door 12 deg ajar: most of the leaf within the wall's band, the rest too narrow for a
+    # plane of its own (seed 313, episode 4)
+    (DoorSpec(width=0.854, opens="pull", hinge="right", initial_angle=12.4), 1161453773,
+     Start(distance=4.577, lateral=1.797, heading=-0.355), 12.4, "pull"),
+    # a narrow push door 14 deg ajar: the jamb hides its hinge side, 0.61 m of it in view
+    # (seed 311, episode 13)
+    (DoorSpec(width=0.705, opens="push", hinge="left", initial_angle=14.0, closer=0.0), 2467127538,
+     Start(distance=2.75, lateral=1.578, heading=-0.468), 14.0, "push"),
+])
+def test_a_leaf_turned_a_little_from_its_wall_is_found(dora_world, spec, seed, start, angle, opens):
+    world = dora_world("random", door=spec, seed=seed, start=start)
+    frame = world.robot.rgbd()
+    # without the pass for a leaf turned out of its wall, and the narrower width allowed there,
+    # the view shows no door
+    assert not perception.GeometricDoorDetector(turned_deg=(90.0, 90.0), turned_min_width=0.6).detect(frame)
+    found = perception.GeometricDoorDetector().detect(frame)
+    assert found, "the leaf was not found"
+    estimate = perception.estimate_door_from_detection(frame, found[0])
+    ajar = measure_ajar(estimate, world.robot.static_map())
+    assert ajar.opens == opens
+    assert ajar.angle_deg == pytest.approx(angle, abs=3.0)
+
+
+def test_a_leaf_turned_far_from_its_wall_is_ajar_though_its_hinge_edge_reads_off_the_wall(dora_world):
+    """A pull door 58 deg ajar, seen from the stand-off: its hinge edge read 0.15 m off the wall's
+    line, the margin that tells a door ajar from drifted odometry, and it was taken for a closed
+    push door and pushed shut (seed 311, episode 5). Drift does not turn a leaf by 58 deg."""
+    world = dora_world("random", door=DoorSpec(width=1.12, opens="pull", hinge="left", initial_angle=57.8, closer=0.0),
+                       seed=2059118256, start=Start(distance=1.817, lateral=2.359, heading=-0.995))
+    frame = world.robot.rgbd()
+    estimate = perception.estimate_door_from_detection(frame, perception.GeometricDoorDetector().detect(frame)[0])
+    ajar = measure_ajar(estimate, world.robot.static_map(), scan_xy=world.robot.scan().points_world())
+    assert abs(ajar.hinge_offset) > 0.15  # what the old margin refused
+    assert ajar.opens == "pull" and ajar.door.hinge_side == "left"
+    assert ajar.angle_deg == pytest.approx(57.8, abs=3.0)

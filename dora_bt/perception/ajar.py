@@ -27,6 +27,15 @@ AJAR_DEG = 4.0
 leaf's plane agree within 1-2 deg on a closed door)."""
 
 
+DRIFT_MAX_DEG = 15.0
+"""Odometry that drifted turns a leaf against the map's wall by a few degrees (6 deg after a drive
+in a wheel-slip episode), not by this much. A leaf turned further is turned about its hinge, and
+its hinge edge, seen obliquely beside the jamb, is allowed ``OPEN_HINGE_MARGIN`` off the wall's
+line: a pull door 58 deg ajar read its hinge edge 0.15 m off it and was taken for a closed push
+door, pushed shut and then against its stop (84 N; ajar campaign seed 311, episode 5)."""
+OPEN_HINGE_MARGIN = 0.3  # m
+
+
 @dataclass(frozen=True)
 class WallLine:
     """The map's wall around a door: a ``point`` on its centre line and its ``direction``
@@ -160,7 +169,7 @@ def measure_ajar(door: DoorEstimate, grid, side_margin: float = 0.08, hinge_marg
     offset = float((free[:2] - wall.point) @ m)
     hinge_offset = float((hinge[:2] - wall.point) @ m)
     opens = "pull" if offset > side_margin else "push" if offset < -side_margin else None
-    if abs(hinge_offset) > hinge_margin:
+    if abs(hinge_offset) > (hinge_margin if angle < DRIFT_MAX_DEG else OPEN_HINGE_MARGIN):
         opens = None  # not turned about a hinge in this wall: the robot's frame, not the door
     along = wall.direction if float((free[:2] - hinge[:2]) @ wall.direction) > 0 else -wall.direction
     doorway = np.array([*(hinge[:2] + along * door.width / 2), door.center[2]])
@@ -179,3 +188,46 @@ def measure_ajar(door: DoorEstimate, grid, side_margin: float = 0.08, hinge_marg
         fixed = dataclasses.replace(door, normal=n_open, opens_towards_viewer=opens == "pull", hinge_point=hp,
                                     hinge_side=side)
     return Ajar(angle, opens, offset, fixed, doorway, normal, hinge_offset)
+
+
+@dataclass(frozen=True)
+class DoorwayView:
+    """How much of a doorway a depth frame sees through: ``clear`` of the samples in view that
+    lie beyond the doorway's plane by ``beyond`` m or more (the room behind, past the leaf),
+    ``seen`` of all samples in view with a depth return."""
+
+    clear: float
+    seen: float
+
+
+def doorway_seen_through(frame, center: np.ndarray, normal: np.ndarray, width: float, height: float,
+                         beyond: float = 0.3) -> DoorwayView:
+    """Sample the doorway (the opening in the wall, ``center`` at its middle on the wall's line,
+    ``normal`` the wall's, ``width`` and ``height`` m) on a grid of its middle 70 % across and
+    from 0.4 m up to 0.2 m below its top, and compare each sample's depth in ``frame`` with the
+    depth its point has on the doorway's plane. A leaf turned open by ``a`` covers ``cos a`` of
+    the doorway's width seen square on (half of it at 60 deg, 17 % at 80 deg): a doorway seen
+    through at 90 % stands open to about 85 deg."""
+    n = np.asarray(normal, dtype=float).copy()
+    n[2] = 0.0
+    n /= np.linalg.norm(n)
+    along = np.cross(Z_UP, n)
+    s, z = np.meshgrid(np.linspace(-0.35, 0.35, 8) * width, np.linspace(0.4, max(0.5, height - 0.2), 6))
+    c = np.asarray(center, dtype=float)
+    pts = np.stack([c[0] + s * along[0], c[1] + s * along[1], z], axis=-1).reshape(-1, 3)
+    T = frame.T_world_camera
+    p_cam = (pts - T[:3, 3]) @ T[:3, :3]
+    ok = p_cam[:, 2] > 0.1
+    uv = np.full((len(pts), 2), -1.0)
+    uv[ok] = frame.intrinsics.project(p_cam[ok])
+    K = frame.intrinsics
+    u, v = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
+    ok &= (u >= 0) & (u < K.width) & (v >= 0) & (v < K.height)
+    if not ok.any():
+        return DoorwayView(0.0, 0.0)
+    depth = frame.depth[v[ok], u[ok]]
+    returned = depth > 0
+    if not returned.any():
+        return DoorwayView(0.0, 0.0)
+    clear = depth[returned] > p_cam[ok, 2][returned] + beyond
+    return DoorwayView(float(clear.mean()), float(returned.sum()) / len(pts))

@@ -68,6 +68,9 @@ class GeometricDoorDetector:
     (0-255 RGB units per rectified pixel, in the strongest channel) that separates regions.
     ``min_height``: the least height of leaf in view (0.7 m: the lever low, at 0.85 m,
     and the camera 1.2 m from the leaf at 1.27 m height sees it from 0.8 m up).
+    ``turned_min_width``: the least width of a leaf on a plane turned from the wall (ajar),
+    part of which the jamb may hide. ``turned_deg``: the turn from the wall (deg) of the leaves
+    looked for where no door stands on the walls (:meth:`_turned_planes`).
     """
 
     def __init__(
@@ -82,6 +85,8 @@ class GeometricDoorDetector:
         edge_step: float = 6.0,
         min_score: float = 0.3,
         min_height: float = 0.7,
+        turned_min_width: float = 0.5,
+        turned_deg: tuple[float, float] = (5.0, 70.0),
         floor_z: float = 0.0,
         depth_sigma_k: float = DEPTH_SIGMA_K,
         seed: int = 0,
@@ -95,6 +100,8 @@ class GeometricDoorDetector:
         self.edge_step = edge_step
         self.min_score = min_score
         self.min_height = min_height
+        self.turned_min_width = turned_min_width
+        self.turned_deg = turned_deg
         self.floor_z = floor_z
         self.depth_sigma_k = depth_sigma_k
         self.seed = seed
@@ -146,11 +153,44 @@ class GeometricDoorDetector:
 
     def candidates(self, frame: RGBDFrame) -> list[DoorCandidate]:
         out = []
-        for pf, q in self.planes(frame):
-            out.extend(self._leaves_on(frame, pf, q))
+        planes = self.planes(frame)
+        for i, (pf, q) in enumerate(planes):
+            out.extend(self._leaves_on(frame, pf, q, turned=i > 0))
+        if not out and planes:
+            # Nothing on the walls: a leaf turned a little out of the first (ajar) lies partly
+            # within the band that took the wall, and what is left of it is too narrow for a
+            # plane of its own; on the wall's plane its free side runs slanted, not straight.
+            for pf, q in self._turned_planes(frame, planes[0][0]):
+                out.extend(self._leaves_on(frame, pf, q, turned=True))
         return out
 
-    def _leaves_on(self, frame: RGBDFrame, pf: PlaneFrame, q: np.ndarray) -> list[DoorCandidate]:
+    def _turned_planes(self, frame: RGBDFrame, wall: PlaneFrame) -> list[tuple[PlaneFrame, np.ndarray]]:
+        """Vertical planes turned ``turned_deg`` from ``wall`` among the points off it by more
+        than the depth noise (not the generous band of :meth:`planes`), each with every block on
+        it (the hinge side, within the wall's band, too). A pull door 12 deg ajar stood only
+        0.18 m off its wall at the free edge (ajar campaign seed 313, episode 4: never found)."""
+        cloud = block_cloud(frame)
+        p, z = cloud.p_world, cloud.z
+        keep = (cloud.frac > 0.6) & (z < self.max_range) & (p[:, 2] > self.floor_z + 0.15) & (p[:, 2] < self.floor_z + 2.7)
+        p, z = p[keep], z[keep]
+        tol = 3.0 * depth_sigma(z, self.depth_sigma_k) / BLOCK + 0.02
+        off = np.abs((p - wall.origin) @ wall.normal) > tol
+        rest = p[off]
+        if len(rest) < self.min_plane_blocks:
+            return []
+        fit = ransac_plane(rest, tol[off], iterations=100, rng=np.random.default_rng(self.seed + 1), vertical=True)
+        if fit is None or fit[2].sum() < self.min_plane_blocks:
+            return []
+        c, n, _ = fit
+        turn = float(np.degrees(np.arccos(min(1.0, abs(float(n @ wall.normal))))))
+        lo, hi = self.turned_deg
+        if not lo <= turn <= hi:
+            return []
+        pf = PlaneFrame.from_plane(c, n, frame.T_world_camera[:3, 3])
+        on = np.abs((p - c) @ pf.normal) < tol
+        return [(pf, pf.to_plane(p[on]))]
+
+    def _leaves_on(self, frame: RGBDFrame, pf: PlaneFrame, q: np.ndarray, turned: bool = False) -> list[DoorCandidate]:
         res = self.resolution
         s0, s1 = np.percentile(q[:, 0], [0.5, 99.5])
         s0, s1 = s0 - 0.1, s1 + 0.1
@@ -175,6 +215,11 @@ class GeometricDoorDetector:
         n, lbl, stats, _ = cv2.connectedComponentsWithStats(flat, connectivity=4)
         cands = []
         w_lo, w_hi = self.width_range
+        if turned:
+            # A plane found after the wall: a leaf turned out of it (ajar). Turned away from the
+            # robot, it stands behind the jamb, which hides its hinge side: a 0.71 m leaf 12 deg
+            # ajar showed 0.59 m of flat leaf (ajar campaign seed 311, episode 13, never found).
+            w_lo = min(w_lo, self.turned_min_width)
         for k in range(1, n):
             x, y, w, h, area = stats[k]
             wm, hm = w * res, h * res

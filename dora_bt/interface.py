@@ -261,7 +261,10 @@ class Robot(Protocol):
     # commands
     def command_base(self, v: float, omega: float) -> None: ...
 
-    def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False) -> None: ...
+    def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False, avoid_collisions: bool = False) -> None:
+        """Move the hand to ``T_world_hand`` (rate-limited); ``whole_body``: the base moves too;
+        ``avoid_collisions``: the arm-only IK keeps the arm's links off the doors' leaves, walls
+        and casings, as for a HandController that asks it."""
 
     def run_hand_controller(self, controller: HandController | None) -> None: ...
 

@@ -238,3 +238,36 @@ def test_a_leaf_turned_far_from_its_wall_is_ajar_though_its_hinge_edge_reads_off
     assert abs(ajar.hinge_offset) > 0.15  # what the old margin refused
     assert ajar.opens == "pull" and ajar.door.hinge_side == "left"
     assert ajar.angle_deg == pytest.approx(57.8, abs=3.0)
+
+
+# A push door 36 deg ajar, missed at its handle and pushed by its leaf (seed 317, episode 21): the
+# give test on the free leaf, its lever pressed to the stop, loaded the hand 69 -> 90 N; driving in,
+# the base met the wall beside the narrow doorway, and the arm reaching for the leaf pressed on the
+# other side (100 ticks of contact). Now the lever of a door ajar is pressed a little and its give
+# not tested, the base keeps off what its laser sees, and the arm off the doorway's walls.
+PUSHED_BY_ITS_LEAF = (
+    "--seed 2092501333 --start=3.4573650811011793,-1.7782750653370565,-0.5165741174312437 --door "
+    "width=0.7478635724448992 --door height=1.988355532451556 --door thickness=0.038586259848210874 --door "
+    "mass=6.316673704395695 --door hinge=right --door opens=push --door handle_height=1.134697725569242 --door "
+    "handle_length=0.10711116318408638 --door damping=37.900972677288124 --door friction=4.589670671686856 --door "
+    "closer=5.029355277056081 --door latch=true --door release_angle=0.2697340216939856 --door "
+    "lever_stiffness=2.3174383707050317 --door initial_angle=36.165797286932836 --look "
+    "wall=0.7944284427861092,0.7801311450964028,0.7225346664904634 --look "
+    "casing=0.3300498188656866,0.6789758011923415,0.6345452815926134 --look "
+    "leaf=0.8452558444207755,0.7721302874597009,0.5335573237814055 --look "
+    "handle=0.4618939921837618,0.7106516024102022,0.14328770881284741 --noise depth_k=0.01360935256252042"
+)
+
+
+def test_a_push_door_ajar_opens_without_the_base_or_the_arm_touching_the_doorway(capsys):
+    import json
+
+    from dora_bt import cli
+    from dora_bt.skills.unlatching import Unlatch
+
+    assert Unlatch.AJAR_UNLATCHED < math.radians(10.0)  # the ajar campaign's least angle
+    cli.main(["run", "--scene", "random", *PUSHED_BY_ITS_LEAF.split(), "--no-record", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "SUCCESS" and out["door_opened"], out["reason"]
+    assert out["base_contact_ticks"] == 0
+    assert out["peak_force_n"] <= 88.0

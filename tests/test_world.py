@@ -479,3 +479,46 @@ def test_a_turn_the_base_cannot_make_fails_by_name_and_one_near_its_goal_is_done
     assert near.status == "SUCCESS"
     events = near.trace.events()
     assert any("deg short: the base stopped turning" in text for _, _, text in events), events
+
+
+def test_a_base_kept_out_comes_to_rest_short_of_what_its_laser_sees_and_backs_off_freely(world):
+    """BaseKeepout, the damper of a base following the hand into a doorway: driven at a wall
+    at 0.3 m/s, the base slows and comes to rest ``stop`` m short of it, untouched; backing
+    away is not slowed."""
+    from dora_bt.skills.opening import BaseKeepout
+
+    robot = world.robot
+    keepout = BaseKeepout(robot, robot.odometry().xy, 6.0, stop=0.03)
+    assert robot.scan().ranges[len(robot.scan().ranges) // 2] > 2.0  # a wall ahead, 2.5 m off
+    speeds = []
+    for _ in range(400):  # 20 s
+        v, w = keepout.scale(0.3, 0.0)
+        speeds.append(v)
+        robot.command_base(v, w)
+        robot.step(0.05)
+    assert 0.03 <= keepout.clearance < 0.06
+    assert speeds[0] == 0.3 and speeds[-1] < 0.03
+    assert not world.truth.base_touches_door()
+    assert keepout.scale(-0.3, 0.0) == (-0.3, 0.0)
+
+
+def test_a_goal_in_an_obstacles_margin_moves_back_along_its_heading(world):
+    """Navigate's goal, a few cm inside the planner's margin of the wall it faces, moves back
+    out of it (a push door's stand-off 5 mm inside it failed an opening before it began); one
+    deeper in than GOAL_BACK_MAX stays, and the planner names it."""
+    from dora_bt.behaviours.navigation import GOAL_BACK_MAX, goal_out_of_margin, plan_base_path
+    from dora_bt.navigation import PlanningError, clearance_map
+
+    robot = world.robot
+    grid = robot.static_map()
+    clear = clearance_map(grid)
+    need = robot.dims.base_radius + 0.05
+    x_edge = next(x for x in np.arange(-3.0, -4.0, -0.01) if clear[grid.cell_of((x, 0.0))] < need)
+    goal = (x_edge - 0.05, 0.0, math.pi)  # facing the workshop's west wall, 5 cm in
+    with pytest.raises(PlanningError, match="goal"):
+        plan_base_path(robot, goal)
+    moved, back = goal_out_of_margin(robot, goal)
+    assert 0.04 <= back <= 0.1 and moved[2] == goal[2] and moved[0] > goal[0]
+    plan_base_path(robot, moved)
+    deep = (x_edge - GOAL_BACK_MAX - 0.1, 0.0, math.pi)
+    assert goal_out_of_margin(robot, deep) == (deep, 0.0)

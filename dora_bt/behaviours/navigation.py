@@ -41,6 +41,30 @@ def plan_base_path(robot, goal_xy, grid=None) -> np.ndarray:
     )
 
 
+GOAL_BACK_MAX = 0.15  # m: how far Navigate moves a goal back along its heading, out of an obstacle's margin
+
+
+def goal_out_of_margin(robot, goal, grid=None, most: float = GOAL_BACK_MAX) -> tuple[tuple, float]:
+    """``goal`` (x, y, yaw) moved back along its heading, in 1 cm steps up to ``most`` m, until
+    it keeps the path planner's clearance (``base_radius + 5 cm``); (the goal, how far it moved).
+    Unmoved where no step within ``most`` does (the planner then names the goal). A stand-off
+    before a push door left ajar, 0.62 m from the handle, came 5 mm inside the margin of the
+    wall beside the doorway, and the opening failed without a try (ajar campaign seed 313,
+    episode 16)."""
+    grid = grid if grid is not None else robot.static_map()
+    clear = clearance_map(grid)
+    need = robot.dims.base_radius + 0.05
+    h, w = clear.shape
+    x, y, yaw = goal
+    c, s = float(np.cos(yaw)), float(np.sin(yaw))
+    for k in range(int(round(most / 0.01)) + 1):
+        back = 0.01 * k
+        i, j = grid.cell_of((x - c * back, y - s * back))
+        if 0 <= i < h and 0 <= j < w and clear[i, j] >= need:
+            return (float(x - c * back), float(y - s * back), float(yaw)), back
+    return tuple(goal), 0.0
+
+
 class GuardedDrive:
     """A drive along a planned path with the base's laser scanner watching the way
     (:class:`dora_bt.navigation.ObstacleWatch`). Call :meth:`guard` before each command:
@@ -195,7 +219,9 @@ class Navigate(RobotBehaviour):
             self._error = "no target on the blackboard"
             return
         odom = self.robot.odometry()
-        goal = self.goal_for(target, odom.xy)
+        goal, back = goal_out_of_margin(self.robot, self.goal_for(target, odom.xy))
+        if back > 0.0:
+            self.event(f"the goal {back * 100:.0f} cm back along its heading, out of an obstacle's margin")
         try:
             path = plan_base_path(self.robot, goal)
         except PlanningError as exc:

@@ -74,6 +74,9 @@ class _OpenLaw(ForceLaw):
     # pulling arm and the backing base move 1-3 cm in that time
     LOOK_PERIOD = 0.1
     SWING_MARGIN = 0.15  # m beyond the leaf's width from the hinge: the laser's returns there are the leaf's
+    REACH_STOP = 0.99  # of the arm's reach (RobotDimensions.arm_reach): see update
+    HELD_LEAD_S = 0.3  # s of the set-point at LEAD_MAX ahead of the hand: see update
+    SCAN_REACH = 1.0  # m beyond the leaf's width from the hinge: the returns the following base keeps clear of
 
     def __init__(self, skill: "AdaptiveOpen", robot: Robot, T_start: np.ndarray, grasp_width: float):
         cfg = skill.config
@@ -155,6 +158,12 @@ class _OpenLaw(ForceLaw):
         self.base_clearance = math.inf  # m, the base to the leaf as believed (push doors)
         self._base_recheck_at = -math.inf
         self._base_stopped = False
+        # And off the jambs, the casing and the wall by the doorway, as its laser sees them.
+        self._keepout = BaseKeepout(robot, tg.p_hinge_world, self._width + self.SCAN_REACH,
+                                    skill.clearance_stop) if self.base_guard and hasattr(robot, "scan") else None
+        self._keepout_stopped = False
+        self._keepout_told_at = -math.inf
+        self._lead_since: float | None = None  # s: since when the set-point leads the hand by LEAD_MAX
 
     def _look_for_obstacles(self, p_hinge: np.ndarray) -> None:
         """Adds the laser's returns that neither the map nor the leaf explains (world, 2 cm
@@ -317,6 +326,10 @@ class _OpenLaw(ForceLaw):
             # A hand that does not follow its set-point is held back by something: the lead it
             # would run up is force on the grasp once it gives (see LEAD_MAX).
             self.p_cmd = T_world_hand[:3, 3] + lead * (self.LEAD_MAX / ahead)
+            if self._lead_since is None:
+                self._lead_since = t
+        else:
+            self._lead_since = None
         T = _EYE4.copy()
         T[:3, :3] = _rotation(Z_WORLD, out.hand_yaw_world) @ self.R0
         T[:3, 3] = self.p_cmd
@@ -328,6 +341,24 @@ class _OpenLaw(ForceLaw):
             self.reached, self.t_reached = True, t
             self._stop(T, None, None, t)
             return T, whole_body
+        held_back = self._lead_since is not None and t - self._lead_since >= self.HELD_LEAD_S
+        if (self._base_stopped or self._keepout_stopped) and (self._at_reach(T_world_hand) or held_back):
+            # The base stands (the leaf or the doorway too near it) and the arm has pushed on
+            # to its reach: further on, its elbow straightens and the grasp takes the load (the
+            # hand stopped dead, 76 and 101 N a sample apart, on the push door of BaseKeepout),
+            # or the hand no longer follows its set-point, which the arm cannot reach in that
+            # orientation (57 N held, then 98 N, 1.28 m from the shoulder: ajar campaign seed
+            # 317, episode 19).
+            how = "the hand no longer follows" if held_back and not self._at_reach(T_world_hand) else "the arm at its reach"
+            text = (f"{how} ({self._extension:.2f} m from the shoulder) with the base stopped "
+                    f"at {math.degrees(out.door_angle_est):.0f} deg (estimated)")
+            if out.door_angle_est >= self.skill.target_angle - self.skill.near_done:
+                self.events.append(f"{text}: open as far as the robot takes it")
+                self.reached, self.t_reached = True, t
+                self._stop(T, None, None, t)
+                return T, whole_body
+            self._stop(T_world_hand, "reach", text, t)
+            return self.T_hold, whole_body
         tr = self.skill.trace
         tr.t.append(t)
         tr.p_hand.append(T_world_hand[:3, 3].copy())
@@ -450,6 +481,16 @@ class _OpenLaw(ForceLaw):
         self._base_stopped = room == 0.0
         return room
 
+    def _at_reach(self, T_world_hand: np.ndarray) -> bool:
+        """Whether the hand stands ``REACH_STOP`` of the arm's reach or more from its shoulder."""
+        dims = self.robot.dims
+        odo = self.robot.odometry()
+        c, s = math.cos(odo.yaw), math.sin(odo.yaw)
+        sh = dims.T_base_shoulder[:3, 3]
+        shoulder = np.array([odo.xy[0] + c * sh[0] - s * sh[1], odo.xy[1] + s * sh[0] + c * sh[1], sh[2]])
+        self._extension = float(np.linalg.norm(T_world_hand[:3, 3] - shoulder))
+        return self._extension >= self.REACH_STOP * dims.arm_reach
+
     def _clear_text(self, out: ControlOutput) -> str:
         part = self.clearance_part.replace("_", " ")
         return (f"{self.clearance_to} {self.clearance * 100:.1f} cm from the robot's {part} "
@@ -467,19 +508,26 @@ class _OpenLaw(ForceLaw):
         door, the elbow straight at 90 deg and the force limit tripped (67-83 N on
         random rooms); turning the base once the bearing passes 40 deg keeps the arm
         bent (peaks 13-47 N on the same rooms). ``room`` (0-1) scales its speed and turn rate
-        (:meth:`_base_room`)."""
+        (:meth:`_base_room`); a push door's base keeps off what its laser sees by the doorway
+        (:class:`BaseKeepout`)."""
         sk = self.skill
         follow_base(self.robot, T_world_hand[:3, 3], sk.reach, sk.bearing_max, gain=sk.base_gain,
-                    speed=sk.base_speed * room, turn_rate=sk.base_turn_rate * room)
+                    speed=sk.base_speed * room, turn_rate=sk.base_turn_rate * room, keepout=self._keepout)
+        k = self._keepout
+        if k is not None and k.held != self._keepout_stopped:
+            self._keepout_stopped = k.held
+            if k.held and self.robot.time >= self._keepout_told_at + 2.0:  # once, not on every stop and go
+                self._keepout_told_at = self.robot.time
+                self.events.append(f"what the laser sees by the doorway {k.clearance * 100:.1f} cm from the robot's "
+                                   f"base: the base holds back, the arm pushes on")
 
 
-def follow_base(robot: Robot, p_hand_world: np.ndarray, reach: tuple[float, float], bearing_max: float, *,
-                gain: float = 1.0, speed: float = 0.3, turn_rate: float = 0.2) -> None:
-    """One step of the base servo of :meth:`_OpenLaw._follow` (no sideways motion): drive
-    along the heading to keep the hand between ``reach`` = (lo, hi) m ahead of the base
-    centre, and turn to keep it within ``bearing_max`` rad of the heading; ``gain`` 1/s,
-    ``speed`` m/s and ``turn_rate`` rad/s bound the command. :class:`dora_bt.skills.pushing.PushLeaf`
-    uses it too."""
+def follow_command(robot: Robot, p_hand_world: np.ndarray, reach: tuple[float, float], bearing_max: float, *,
+                   gain: float = 1.0, speed: float = 0.3, turn_rate: float = 0.2) -> tuple[float, float]:
+    """The base servo of :meth:`_OpenLaw._follow` (no sideways motion): (v m/s, omega rad/s)
+    that drive along the heading to keep the hand between ``reach`` = (lo, hi) m ahead of the
+    base centre, and turn to keep it within ``bearing_max`` rad of the heading; ``gain`` 1/s,
+    ``speed`` m/s and ``turn_rate`` rad/s bound them."""
     odo = robot.odometry()
     c, s = math.cos(odo.yaw), math.sin(odo.yaw)
     d = np.asarray(p_hand_world, dtype=float)[:2] - odo.xy
@@ -488,7 +536,86 @@ def follow_base(robot: Robot, p_hand_world: np.ndarray, reach: tuple[float, floa
     v = gain * (ahead - min(max(ahead, lo), hi))
     bearing = math.atan2(left, max(ahead, 0.05))
     w = gain * (bearing - min(max(bearing, -bearing_max), bearing_max))
-    robot.command_base(max(-speed, min(speed, v)), max(-turn_rate, min(turn_rate, w)))
+    return max(-speed, min(speed, v)), max(-turn_rate, min(turn_rate, w))
+
+
+def follow_base(robot: Robot, p_hand_world: np.ndarray, reach: tuple[float, float], bearing_max: float, *,
+                gain: float = 1.0, speed: float = 0.3, turn_rate: float = 0.2,
+                keepout: "BaseKeepout | None" = None) -> None:
+    """One step of :func:`follow_command`, commanded; ``keepout`` scales its drive and its turn
+    each by the room the base's laser leaves them (:class:`BaseKeepout`).
+    :class:`dora_bt.skills.pushing.PushLeaf` uses it too."""
+    v, w = follow_command(robot, p_hand_world, reach, bearing_max, gain=gain, speed=speed, turn_rate=turn_rate)
+    if keepout is not None:
+        v, w = keepout.scale(v, w)
+    robot.command_base(v, w)
+
+
+class BaseKeepout:
+    """Keeps a base that follows the hand into a doorway off what its laser sees there: the
+    jambs, the casing, the wall beside the doorway, the leaf's foot. A velocity damper, as
+    mink's collision-avoidance limit is for the arm: the drive and the turn are each scaled
+    so that the clearance they close (its rate, from the clearance after ``DT`` s of that
+    motion alone) closes no faster than ``GAIN`` times what is left above ``stop`` m. A motion
+    that opens the clearance up keeps its speed, so a corner by the casing turns the base off
+    it, or backs it off, rather than stopping it for good; the base comes to rest ``stop`` m
+    from what it meets.
+
+    A base following a push door's hand in, turned to keep the hand ahead, met the latch
+    side's casing with a front corner: 87 ticks of contact and 92-103 N on the hand, a push
+    door ajar at 34 deg (ajar campaign seed 311, episode 16). The leaf as the robot believes it
+    to stand (:meth:`_OpenLaw._base_room`) does not show the casing.
+
+    ``center`` (x-y, world) and ``radius`` (m): the returns kept, those near the doorway. The
+    laser is read every ``PERIOD`` s (at 0.3 m/s the base moves 1.5 cm in that time); beyond
+    ``FAR`` m nothing is near enough to matter before the next reading."""
+
+    PERIOD = 0.05
+    DT = 0.1  # s: the motion the closing rate is measured over
+    GAIN = 2.0  # 1/s: 8 cm from the stop, the base closes at most 0.16 m/s
+    FAR = 0.3  # m
+    HELD = 0.25
+
+    def __init__(self, robot: Robot, center: np.ndarray, radius: float, stop: float = 0.03):
+        self.robot, self.center, self.radius = robot, np.asarray(center, dtype=float)[:2], radius
+        self.stop = stop
+        self._points = np.zeros((0, 2))
+        self._at = -math.inf
+        self.clearance = math.inf  # m, the base to the nearest return now
+        self.held = False  # the last command was cut to under HELD of itself, drive and turn both
+
+    def _look(self) -> None:
+        t = self.robot.time
+        if t >= self._at:
+            self._at = t + self.PERIOD
+            p = self.robot.scan().points_world()
+            self._points = p[np.linalg.norm(p - self.center, axis=1) < self.radius]
+
+    def _factor(self, after: float) -> float:
+        closing = (self.clearance - after) / self.DT  # m/s
+        if closing <= 0.0:
+            return 1.0
+        return min(1.0, self.GAIN * max(0.0, self.clearance - self.stop) / closing)
+
+    def scale(self, v: float, w: float) -> tuple[float, float]:
+        """(v, w) scaled by the room each leaves (see the class)."""
+        self._look()
+        self.held = False
+        if not len(self._points) or (v == 0.0 and w == 0.0):
+            return v, w
+        corners = self.robot.body_boxes()["base"][:, :2]
+        self.clearance, _ = points_clearance({"base": corners}, self._points)
+        if self.clearance > self.FAR:
+            return v, w
+        odo = self.robot.odometry()
+        c, s = math.cos(odo.yaw), math.sin(odo.yaw)
+        ahead, _ = points_clearance({"base": corners + v * self.DT * np.array([c, s])}, self._points)
+        a = w * self.DT
+        R = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+        turned, _ = points_clearance({"base": (corners - odo.xy) @ R.T + odo.xy}, self._points)
+        fv, fw = self._factor(ahead), self._factor(turned)
+        self.held = (v == 0.0 or fv < self.HELD) and (w == 0.0 or fw < self.HELD)
+        return v * fv, w * fw
 
 
 # The 12 edges of a box whose corner k has the signs of the bits of k (SimRobot.body_boxes).
@@ -738,7 +865,7 @@ class AdaptiveOpen(LawSkill):
 
     # How each fault kind reads in a reason (the kinds whose message says it all have none).
     FAULT_WORDS = {"force_limit": "force limit", "lost_grasp": "grasp lost", "control": "hinge estimate lost",
-                   "clearance": "no room", "arm_held": "arm held",
+                   "clearance": "no room", "arm_held": "arm held", "reach": "out of reach",
                    "estimate": "door angle estimate unreliable", "timeout": "timed out"}
 
     @property

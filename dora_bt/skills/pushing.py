@@ -25,12 +25,11 @@ the leaf and lets the hand slide along it:
 
 Before the push the base drives straight in from the stand-off the planner reaches (in
 front of the doorway) to :func:`dora_bt.skills.target.leaf_push_base_pose` (in the
-doorway, clear of the open leaf), and the hand moves in front of the contact: straight
-there, square to the leaf; where the arm does not get there in ``2 * move_timeout`` s (it
-swept across the open leaf on 3 of 30 push doors and stopped short), by way of a pose
-``VIA_BACK`` m farther in front of the face (the last leg straight in along the leaf's
+doorway, clear of the open leaf), and the hand moves in front of the contact by way of a
+pose ``VIA_BACK`` m farther in front of the face (the last leg straight in along the leaf's
 normal), square and then turned ``approach_yaws`` towards the way through (the law keeps
-that turn). During it
+that turn). Straight there from the folded arm, it swept across the open leaf on 3 of 30
+push doors, and on another came down on the lever's bar. During it
 the base follows the hand as :class:`AdaptiveOpen`'s push does
 (:func:`dora_bt.skills.opening.follow_base`): into the doorway behind the leaf; it stops
 while the leaf holds the hand back (``F_n`` over ``push_force``, or after an impact).
@@ -60,7 +59,7 @@ import numpy as np
 from ..control import WrenchConditioner
 from ..errors import InvalidSpec
 from ..interface import Robot, Wrench
-from .opening import follow_base
+from .opening import BaseKeepout, follow_base
 from .skill import FAILURE, RUNNING, SUCCESS, ForceLaw, LawSkill, MoveHand, SkillResult
 from .target import Z_WORLD, DoorTarget, leaf_push_base_pose
 
@@ -137,6 +136,9 @@ class _PushLaw(ForceLaw):
         self._over_since: float | None = None
         self._stall = (0.0, self.angle)  # (t, angle) of the last progress
         self._stall_force = 0.0  # N, the largest push since
+        # The following base keeps off the jambs, the casing and the wall (BaseKeepout).
+        self._keepout = (BaseKeepout(robot, self.h, self.radius + 1.2)
+                         if hasattr(robot, "scan") and hasattr(robot, "body_boxes") else None)
 
     def angle_of(self, p: np.ndarray) -> float:
         """The leaf's angle (rad) with the hand on its face: the hand's bearing about the
@@ -249,7 +251,8 @@ class _PushLaw(ForceLaw):
             # the leaf holds the hand back: the base must not push the arm into it
             self.robot.command_base(0.0, 0.0)
         else:
-            follow_base(self.robot, p_hand, sk.reach, sk.bearing_max, speed=sk.base_speed, turn_rate=sk.base_turn_rate)
+            follow_base(self.robot, p_hand, sk.reach, sk.bearing_max, speed=sk.base_speed, turn_rate=sk.base_turn_rate,
+                        keepout=self._keepout)
         return T, False
 
 
@@ -321,6 +324,13 @@ class PushLeaf(LawSkill):
         self._law = None
         self._move = None
         self._goal = leaf_push_base_pose(self.target)
+        # The drive in keeps off the jambs and the wall as the laser sees them: a base off the
+        # doorway's middle (the hinge estimate off) drove its front corner into the wall beside
+        # it (ajar campaign seed 317, episode 21).
+        h = self.target.p_hinge_world
+        radius = float(np.linalg.norm((self.target.p_handle_world - h)[:2]))
+        self._keepout = (BaseKeepout(robot, h, radius + 1.2)
+                         if hasattr(robot, "scan") and hasattr(robot, "body_boxes") else None)
 
     def _drive_in(self, robot: Robot) -> str | None:
         """One step of the straight drive from the stand-off into the doorway, to
@@ -338,6 +348,11 @@ class PushLeaf(LawSkill):
         v = max(-0.15, min(0.15, 1.0 * ahead))
         # back onto the line through the goal along its heading (no sideways motion)
         w = max(-0.3, min(0.3, 2.0 * yaw_err + 3.0 * left * (1.0 if v >= 0 else -1.0)))
+        if self._keepout is not None:
+            v, w = self._keepout.scale(v, w)
+            if self._keepout.held:
+                robot.command_base(0.0, 0.0)
+                return "done"  # as far in as the doorway lets it
         robot.command_base(v, w)
         return None
 
@@ -351,13 +366,15 @@ class PushLeaf(LawSkill):
             _, d = _leaf_axes(self.target.closed().latch_dir_world[:2], self.target.closed().n_open_world[:2],
                               self.target.initial_angle)
             T_via[:2, 3] -= d * VIA_BACK
-            self._via = MoveHand(T_via, tol_m=0.03, tol_rad=0.1, settle_s=0.0, timeout=self.move_timeout / 2)
+            self._via = MoveHand(T_via, tol_m=0.03, tol_rad=0.1, settle_s=0.0, timeout=self.move_timeout / 2,
+                                 avoid_collisions=True)
             self._via.start(robot)
             self._move_started = False
         else:
             self._move_started = True
+        # The arm keeps off the leaf and the doorway's walls and casing on the way (arm only).
         self._move = MoveHand(T, tol_m=0.01, tol_rad=0.05, settle_s=0.2,
-                              timeout=self.move_timeout if via else 2 * self.move_timeout)
+                              timeout=self.move_timeout if via else 2 * self.move_timeout, avoid_collisions=True)
         if not via:
             self._move.start(robot)
 
@@ -369,9 +386,11 @@ class PushLeaf(LawSkill):
         if self._move is None:
             if self._drive_in(robot) is None:
                 return SkillResult(RUNNING, "push_leaf: driving into the doorway")
-            # straight there square to the leaf; then by way of a pose in front of the face,
-            # square and turned forward
-            self._yaws = [(0.0, False)] + [(yaw, True) for yaw in self.approach_yaws]
+            # By way of a pose in front of the face, square and then turned forward. Not straight
+            # there: from the folded arm that way the fingers came down on the lever's bar, which
+            # stands out of the face above the contact, and pushed on it until the move timed out,
+            # shoving the base into the wall beside the doorway (ajar campaign seed 317, episode 16).
+            self._yaws = [(yaw, True) for yaw in self.approach_yaws]
             self._next_move(robot)
         if self._law is None and not self._move_started:
             r = self._via.poll(robot)

@@ -153,22 +153,27 @@ class MoveHand(Skill):
     """Move the hand to a fixed pose (rate-limited Cartesian set-point) and settle.
 
     Success once the measured hand is within ``tol_m``/``tol_rad`` of the goal for
-    ``settle_s``; ``whole_body`` lets the base move too.
+    ``settle_s``; ``whole_body`` lets the base move too; ``avoid_collisions`` keeps the arm's
+    links off the doors and their frames (arm only).
     """
 
     name = "move_hand"
 
     def __init__(self, T_world_hand: np.ndarray, *, whole_body: bool = False, tol_m: float = 0.005,
-                 tol_rad: float = 0.03, settle_s: float = 0.1, timeout: float = 15.0):
+                 tol_rad: float = 0.03, settle_s: float = 0.1, timeout: float = 15.0, avoid_collisions: bool = False):
         super().__init__()
         self.T_goal = np.asarray(T_world_hand, dtype=float).copy()
         self.whole_body, self.tol_m, self.tol_rad, self.settle_s = whole_body, tol_m, tol_rad, settle_s
+        self.avoid_collisions = avoid_collisions
         self.timeout = timeout
         self._since: float | None = None
 
     def _start(self, robot: Robot) -> None:
         self._since = None
-        robot.command_hand(self.T_goal, whole_body=self.whole_body)
+        if self.avoid_collisions:
+            robot.command_hand(self.T_goal, whole_body=self.whole_body, avoid_collisions=True)
+        else:
+            robot.command_hand(self.T_goal, whole_body=self.whole_body)
 
     def _poll(self, robot: Robot) -> SkillResult:
         dp, dr = _pose_error(robot.hand_pose(), self.T_goal)

@@ -45,7 +45,9 @@ class Unlatch(LawSkill):
     in its fifth test, at the lever's stop, before it could say "latch did not release":
     fault campaign seed 211, episode 330).
 
-    Success once the door gave; the hand holds there (``T_pressed``), lever pressed.
+    Success once the door gave; the hand holds there (``T_pressed``), lever pressed. A door
+    ``AJAR_UNLATCHED`` or more ajar (``target.initial_angle``) is not latched: success once the
+    first press is done, without a give test.
     Failure, after letting go and backing off, when the door does not give with the
     lever at its stop or ``max_angle`` (``"latch did not release"``), when the lever's
     spring alone would need more than ``press_force`` before any lever releases
@@ -58,6 +60,15 @@ class Unlatch(LawSkill):
 
     name = "unlatch"
     MAX_DEFLECTION = 0.01  # m: a hand further off its set-point is not resting on the bar (it is moving)
+    # rad: a door measured this far ajar has its latch bolt out of the strike: the lever is
+    # pressed (the press tells a grasp that holds the bar from one that does not) but the give
+    # is not tested. Tested, it moved a leaf held by a bar at its stop, 69 -> 90 N (ajar
+    # campaign seed 317, episode 21). Well above what a closed leaf reads ajar (4 deg at most).
+    AJAR_UNLATCHED = math.radians(8.0)
+    # rad: how far the lever of a door ajar is pressed: enough to feel the grasp hold the bar; a
+    # lever held turned to 29 deg through the pull of a leaf 56 deg ajar slipped out of the fingers
+    # at 82 deg (ajar campaign seed 313, episode 5)
+    AJAR_PRESS = 0.15
 
     def __init__(self, target: DoorTarget, angle: float = 0.5, rate: float = 0.6, yaw: float | None = None,
                  step: float = 0.15, max_angle: float = 1.3, press_force: float = 70.0, give_force: float = 30.0,
@@ -141,6 +152,10 @@ class Unlatch(LawSkill):
             self._release = Release(backoff=self.backoff)
             self._release.start(robot)
             return SkillResult(RUNNING, f"unlatch: {law.fault}; letting go")
+        if law.gave and law.ajar:
+            self.T_pressed = law.T_goal.copy()
+            return SkillResult(SUCCESS, f"unlatch: lever pressed to {math.degrees(law.theta):.0f} deg; the door stands "
+                                        f"{math.degrees(self.target.initial_angle):.0f} deg ajar, its latch out: no give test")
         if law.gave:
             self.T_pressed = law.T_goal.copy()
             return SkillResult(SUCCESS, f"unlatch: the door gave {law.give_measured * 1e3:.0f} mm with the lever at "
@@ -195,6 +210,9 @@ class _UnlatchLaw(ForceLaw):
         self.fault: str | None = None
         self.fault_kind: str | None = None
         self.gave = False
+        self.ajar = skill.target.initial_angle >= skill.AJAR_UNLATCHED  # the latch is out: no give test
+        if self.ajar:
+            self.target_theta = min(self.target_theta, skill.AJAR_PRESS)
         self.at_stop = False
         self._stiff: str | None = None  # the "lever too stiff" failure, if the test finds no give
         self._ease_to: float | None = None  # rad: the lever angle an ease-off from the stop goes back to
@@ -278,6 +296,9 @@ class _UnlatchLaw(ForceLaw):
             return self.T_goal, False
         if self.phase in ("tare", "retare"):
             if not (sample.taring if self.phase == "tare" else test.taring):
+                if self.phase == "retare" and self.ajar:
+                    self.gave = True  # the latch is out: nothing to test
+                    return self.T_goal, False
                 self._enter("press" if self.phase == "tare" else "test", t)
                 if self.phase == "test":
                     self._p_test0 = T_world_hand[:3, 3].copy()

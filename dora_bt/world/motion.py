@@ -119,7 +119,8 @@ class _ReducedQP:
 class ArmIK:
     """Differential IK for the hand, arm-only or whole-body (see module docstring)."""
 
-    def __init__(self, model: mujoco.MjModel, door_geoms: list[str] = (), arm_geoms: list[str] = ()):
+    def __init__(self, model: mujoco.MjModel, door_geoms: list[str] = (), arm_geoms: list[str] = (),
+                 frame_geoms: list[str] = ()):
         self.model = model
         self.configuration = mink.Configuration(model)
         self.hand_task = mink.FrameTask(HAND_SITE, "site", position_cost=1.0, orientation_cost=ORIENTATION_COST,
@@ -148,10 +149,13 @@ class ArmIK:
                 collision_detection_distance=0.15,
             )
             # Arm only, on request (solve(avoid=True)): the arm's links alone (the base's
-            # rows would have no arm columns to answer with).
+            # rows would have no arm columns to answer with), against the leaves and the
+            # doorways' walls and casings (``frame_geoms``): reaching through a narrow doorway
+            # for a leaf's face, the forearm and wrist pressed on the wall beside it and shoved
+            # the base into the other side (ajar campaign seed 317, episode 21).
             self.arm_collision_limit = mink.CollisionAvoidanceLimit(
                 model,
-                geom_pairs=[(list(arm_geoms), list(door_geoms))],
+                geom_pairs=[(list(arm_geoms), list(door_geoms) + list(frame_geoms))],
                 minimum_distance_from_collisions=0.02,
                 collision_detection_distance=0.15,
             )

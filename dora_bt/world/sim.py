@@ -188,7 +188,8 @@ class World:
         door_geoms = [m.geom(f"{door.prefix}leaf").id for door in scene.doors]
         if scene.kitchen is not None:  # the cabinets' doors swing too (a stretched forearm met one at 90 deg)
             door_geoms += [m.geom(f.front_geom).id for f in scene.kitchen.fronts if f.spec.kind == "cabinet_door"]
-        self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms)
+        frame_geoms = [m.geom(n).id for door in scene.doors for n in door.static_boxes]
+        self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms, frame_geoms=frame_geoms)
         self._arm_dofs = np.array(self.ik.arm_dofs)  # an index array: a list is converted on every use
         self._arm_link_bodies = np.array([b for b in range(m.nbody) if m.body(b).name.startswith("ur_")])
         # Contiguous index sets as slices (a view, not a gather), where they are.
@@ -235,6 +236,7 @@ class World:
         self._hand_goal: np.ndarray | None = None
         self._hand_setpoint: np.ndarray | None = None
         self._whole_body = False
+        self._avoid = False  # command_hand's avoid_collisions
         self._controller: HandController | None = None
         self._joint_goal: np.ndarray | None = None
         self._ik_idle = False
@@ -389,7 +391,7 @@ class World:
                 # Arm only on a moving base (following a door, coasting to a stop): solve for
                 # where the base will be at the end of this step, not where it was.
                 q[self._base_qpos] += self.data.qvel[self._base_dof] * dt
-            avoid = bool(getattr(self._controller, "avoid_collisions", False))
+            avoid = bool(getattr(self._controller, "avoid_collisions", False)) if self._controller is not None else self._avoid
             v = self.ik.solve(q, setpoint, dt, self._whole_body, avoid=avoid)
             v_arm = v[self._arm_dofs]
             self._ik_idle = float(np.max(np.abs(v_arm))) < 1e-4  # rad/s: a 1 microradian step
@@ -414,7 +416,7 @@ class World:
                 self.data.eq_active[eq] = 1
 
     # -- commands (through SimRobot) ----------------------------------------------
-    def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False) -> None:
+    def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False, avoid_collisions: bool = False) -> None:
         T = np.asarray(T_world_hand, dtype=float)
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
             raise DoraError("hand target must be a finite 4x4 pose")
@@ -423,6 +425,7 @@ class World:
         if self._hand_goal is None or not np.array_equal(T, self._hand_goal) or whole_body != self._whole_body:
             self._ik_idle = False  # a new goal: solve again (the same goal re-sent changes nothing)
         self._mode, self._hand_goal, self._whole_body, self._controller = "hand", T, whole_body, None
+        self._avoid = bool(avoid_collisions)
         if not whole_body:
             self.base.halt()
 
@@ -745,9 +748,9 @@ class SimRobot:
             w.hold()
         w.base.command(v, omega)
 
-    def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False) -> None:
+    def command_hand(self, T_world_hand: np.ndarray, whole_body: bool = False, avoid_collisions: bool = False) -> None:
         T = np.asarray(T_world_hand, dtype=float)
-        self._w.command_hand(self.to_true(T) if T.shape == (4, 4) else T, whole_body)
+        self._w.command_hand(self.to_true(T) if T.shape == (4, 4) else T, whole_body, avoid_collisions)
 
     def run_hand_controller(self, controller: HandController | None) -> None:
         self._w.run_hand_controller(controller)

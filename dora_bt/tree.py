@@ -55,6 +55,7 @@ DORA_NODES = (
     "AdaptiveOpen",
     "OpensBy",
     "DoorAjar",
+    "DoorwayClear",
     "PushLeaf",
     "Release",
     "FaultIs",

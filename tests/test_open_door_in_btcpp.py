@@ -108,7 +108,8 @@ def test_the_mission_structure_runs_as_in_btcpp(model):
     first look fails and the robot turns; the first grasp misses and is retried; the first
     opening loses the grasp, the door was not ajar, the fault is seen; the way back to the
     stand-off is refused (the robot in the doorway), it backs out first, folds the arm, does
-    not see the door again (and keeps it as it was), and the second attempt succeeds."""
+    not see the door again (and keeps it as it was), does not see through the doorway (the
+    door not open yet), and the second attempt succeeds."""
     from conformance.btcpp_runner import run_btcpp
     from conformance.dora_runner import run_dora
 
@@ -117,7 +118,7 @@ def test_the_mission_structure_runs_as_in_btcpp(model):
         "DetectHandle": "RS", "ApproachHandle": "RS", "LookAtHandle": "RS", "Grasp": "RFRS", "Unlatch": "RS", "AdaptiveOpen": "RRFRRS",
         "ByHandle": "S", "PushLeaf": "RS", "GraspWasLost": "S", "ReleaseHandle": "RS", "StepBack": "S",
         "PushDoorAjar": "F", "WasByHandle": "S", "ToTheStandOff": "F", "BackOut": "RS", "ThenToTheStandOff": "RS",
-        "FoldTheArm": "RS", "DetectDoorAgain": "RF",
+        "FoldTheArm": "RS", "DetectDoorAgain": "RF", "SeenThroughTheDoorway": "F", "SeenThroughAfterSlip": "F",
     }
     xml, _ = stripped_tree(model)
     root = ET.fromstring(xml)

@@ -24,22 +24,29 @@
         <!-- Open; if the grasp slips during the opening, drive back, look at the door again
              (the leaf has moved) and do it again once. A push door found ajar whose opening by
              the handle failed (a grasp missed or lost, the arm held) is pushed open by its leaf
-             instead, however far open it stands now. -->
+             instead, however far open it stands now. Before either, a doorway the camera sees
+             through is a door open already (a free leaf swings away from a hand that misses it). -->
         <Fallback name="OpenOrRegrasp">
-          <SubTree ID="GraspAndOpen" name="FirstAttempt" door="{door}" fault="{fault}" target="{target}"
+          <SubTree ID="GraspAndOpen" name="FirstAttempt" door="{door}" fault="{fault}" target="{target}" door_close="{door_close}"
                    leaf_above="40"/>
           <Sequence name="PushTheLeafInstead">
             <DoorAjar name="PushDoorAjar" target="{target}" opens="push"/>
             <OpensBy name="WasByHandle" target="{target}" by="handle"/>
             <SubTree ID="BackToTheDoor" name="LeafBackToDoor" door="{door}"/>
-            <SubTree ID="GraspAndOpen" name="LeafAttempt" door="{door}" fault="{fault}" target="{target}"
-                     leaf_above="0"/>
+            <Fallback name="OpenedMeanwhile">
+              <DoorwayClear name="SeenThroughTheDoorway" door="{door_close}"/>
+              <SubTree ID="GraspAndOpen" name="LeafAttempt" door="{door}" fault="{fault}" target="{target}" door_close="{door_close}"
+                       leaf_above="0"/>
+            </Fallback>
           </Sequence>
           <Sequence name="RegraspAfterSlip">
             <FaultIs name="GraspWasLost" fault="{fault}" kind="lost_grasp"/>
             <SubTree ID="BackToTheDoor" name="RegraspBackToDoor" door="{door}"/>
-            <SubTree ID="GraspAndOpen" name="SecondAttempt" door="{door}" fault="{fault}" target="{target}"
-                     leaf_above="40"/>
+            <Fallback name="OpenedAfterSlip">
+              <DoorwayClear name="SeenThroughAfterSlip" door="{door_close}"/>
+              <SubTree ID="GraspAndOpen" name="SecondAttempt" door="{door}" fault="{fault}" target="{target}" door_close="{door_close}"
+                       leaf_above="40"/>
+            </Fallback>
           </Sequence>
         </Fallback>
         <Release name="ReleaseHandle" backoff="0.15"/>

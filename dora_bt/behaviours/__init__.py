@@ -22,5 +22,6 @@ from .navigation import NavigateToHandle as NavigateToHandle
 from .navigation import TurnInPlace as TurnInPlace
 from .perception import DetectDoor as DetectDoor
 from .perception import DetectHandle as DetectHandle
+from .perception import DoorwayClear as DoorwayClear
 from .perception import LookAtHandle as LookAtHandle
 from .perception import RemeasureIfAtEdge as RemeasureIfAtEdge

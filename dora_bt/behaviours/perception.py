@@ -12,7 +12,7 @@ import dataclasses
 
 from .. import perception
 from ..errors import DoraError
-from ..perception.ajar import AJAR_DEG, measure_ajar
+from ..perception.ajar import AJAR_DEG, doorway_seen_through, measure_ajar
 from ..perception.holes import fill_speckle_holes
 from ..navigation import PathFollower, PlanningError
 from ..skills.target import DoorTarget
@@ -384,6 +384,47 @@ class DetectHandle(_FrameCollector):
             f"hinge {door.hinge_side}, door opens {door.opens}"
         )
         return Status.SUCCESS
+
+
+class DoorwayClear(RobotBehaviour):
+    """Condition: SUCCESS when the wrist camera sees through the doorway of ``door`` (a
+    DoorEstimate, a leaf ajar measured against the map where its hinge is known) over
+    ``min_clear`` of it: the leaf stands open, about 85 deg at 0.9
+    (:func:`dora_bt.perception.ajar.doorway_seen_through`). FAILURE when the doorway is less
+    clear, or not in view.
+
+    A push door left ajar swings away from a hand that reaches for its lever: a grasp missed
+    twice pushed two leaves open to 106 and 110 deg, and the mission failed on the door it had
+    opened (ajar campaign seed 319, episodes 6 and 30). ``open_door.xml`` looks before it tries
+    again."""
+
+    NODE_TYPE = "Condition"
+    INPUT_PORTS = {
+        "door": PortInformation(data_type=perception.DoorEstimate, description="the door (DoorEstimate, world)"),
+        "min_clear": parameter(float, 0.9, "the share of the doorway seen through that counts as open"),
+    }
+    OUTPUT_PORTS: dict = {}
+    MIN_SEEN = 0.5  # of the doorway's samples in view with a depth return
+
+    def update(self) -> Status:
+        door = self.input_or_none("door")
+        if door is None:
+            self.feedback_message = "no door estimate"
+            return Status.FAILURE
+        self.robot.command_base(0.0, 0.0)
+        center, normal = np.asarray(door.center, dtype=float), np.asarray(door.normal, dtype=float)
+        ajar = measure_ajar(door, self.robot.static_map()) if door.hinge_index is not None else None
+        if ajar is not None and ajar.opens is not None:
+            center, normal = ajar.doorway_center, ajar.wall_normal
+        view = doorway_seen_through(self.robot.rgbd(), center, normal, door.width, door.height)
+        if view.seen < self.MIN_SEEN:
+            self.feedback_message = f"the doorway not in view ({view.seen:.0%} of it)"
+            return Status.FAILURE
+        clear = view.clear >= float(self.get_input("min_clear"))
+        self.feedback_message = (f"{view.clear:.0%} of the doorway seen through: "
+                                 f"{'the door stands open' if clear else 'the leaf is in the way'}")
+        self.event(self.feedback_message)
+        return Status.SUCCESS if clear else Status.FAILURE
 
 
 class LookAtHandle(RobotBehaviour):

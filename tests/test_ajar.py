@@ -271,3 +271,17 @@ def test_a_push_door_ajar_opens_without_the_base_or_the_arm_touching_the_doorway
     assert out["status"] == "SUCCESS" and out["door_opened"], out["reason"]
     assert out["base_contact_ticks"] == 0
     assert out["peak_force_n"] <= 88.0
+
+
+@pytest.mark.parametrize("angle, lo, hi", [(0.0, 0.0, 0.05), (30.0, 0.0, 0.25), (60.0, 0.3, 0.6)])
+def test_how_much_of_a_doorway_is_seen_through(dora_world, angle, lo, hi):
+    """A push leaf turned open by a covers cos(a) of its doorway seen square on: none of a
+    closed doorway is seen through, about half at 60 deg (DoorwayClear asks 90 %)."""
+    from dora_bt.perception.ajar import doorway_seen_through
+
+    world = dora_world("random", door=DoorSpec(initial_angle=angle, opens="push", closer=0.0), seed=48,
+                       start=Start(distance=2.5))
+    truth = world.truth.door()  # the doorway's place (the closed leaf's centre), for the test's set-up only
+    view = doorway_seen_through(world.robot.rgbd(), truth.center, truth.normal, truth.width, truth.height)
+    assert view.seen > 0.6  # the rest above or below the field of view
+    assert lo <= view.clear <= hi, view

@@ -12,7 +12,7 @@ import dataclasses
 
 from .. import perception
 from ..errors import DoraError
-from ..perception.ajar import AJAR_DEG, doorway_seen_through, measure_ajar
+from ..perception.ajar import AJAR_DEG, doorway_seen_through, leaf_turn_deg, measure_ajar, wall_near
 from ..perception.holes import fill_speckle_holes
 from ..navigation import PathFollower, PlanningError
 from ..skills.target import DoorTarget
@@ -246,7 +246,9 @@ def target_at_handle(handle, n_open, p_hinge, opens: str, initial_angle: float =
     )
 
 
-LEAF_PUSH_BELOW_HANDLE = 0.2  # m: the hand pushes the leaf this far below the lever's spindle (clear of the bar)
+# m: the hand pushes the leaf this far below the lever's spindle, clear of the bar (at 0.2 m the
+# fingers caught it on the way in and shoved the base into the wall: ajar campaign seed 319, episode 24)
+LEAF_PUSH_BELOW_HANDLE = 0.3
 LEAF_PUSH_MIN_HEIGHT = 0.6  # m above the floor
 
 
@@ -387,24 +389,33 @@ class DetectHandle(_FrameCollector):
 
 
 class DoorwayClear(RobotBehaviour):
-    """Condition: SUCCESS when the wrist camera sees through the doorway of ``door`` (a
-    DoorEstimate, a leaf ajar measured against the map where its hinge is known) over
-    ``min_clear`` of it: the leaf stands open, about 85 deg at 0.9
-    (:func:`dora_bt.perception.ajar.doorway_seen_through`). FAILURE when the doorway is less
-    clear, or not in view.
+    """Condition: SUCCESS when the door ``door`` (a DoorEstimate, measured with its handle: a
+    leaf ajar is measured against the map, which gives its doorway) stands open, as the wrist
+    camera sees it now: through its doorway over ``min_clear`` of it (about 85 deg at 0.9:
+    :func:`dora_bt.perception.ajar.doorway_seen_through`; a pushed leaf swings out of the way),
+    or its leaf found turned ``open_deg`` or more from the map's wall, an edge by the doorway's
+    hinge (a pulled leaf stands on the robot's side, between the camera and the doorway).
+    FAILURE when it stands less open, or the doorway is not in view.
 
     A push door left ajar swings away from a hand that reaches for its lever: a grasp missed
     twice pushed two leaves open to 106 and 110 deg, and the mission failed on the door it had
-    opened (ajar campaign seed 319, episodes 6 and 30). ``open_door.xml`` looks before it tries
-    again."""
+    opened (ajar campaign seed 319, episodes 6 and 30); a pull door opened to 92 deg lost its
+    grasp on the way to 95, and the regrasp refused a leaf '90 deg open' (episode 11).
+    ``open_door.xml`` looks before it tries again."""
 
     NODE_TYPE = "Condition"
     INPUT_PORTS = {
         "door": PortInformation(data_type=perception.DoorEstimate, description="the door (DoorEstimate, world)"),
         "min_clear": parameter(float, 0.9, "the share of the doorway seen through that counts as open"),
+        "open_deg": parameter(float, 87.0, "a leaf turned this far from its wall (deg) stands open"),
     }
     OUTPUT_PORTS: dict = {}
     MIN_SEEN = 0.5  # of the doorway's samples in view with a depth return
+    HINGE_NEAR = 0.35  # m: the open leaf's edge from the doorway's hinge
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name=name, **kwargs)
+        self.detector = perception.GeometricDoorDetector()
 
     def update(self) -> Status:
         door = self.input_or_none("door")
@@ -412,11 +423,17 @@ class DoorwayClear(RobotBehaviour):
             self.feedback_message = "no door estimate"
             return Status.FAILURE
         self.robot.command_base(0.0, 0.0)
+        grid = self.robot.static_map()
         center, normal = np.asarray(door.center, dtype=float), np.asarray(door.normal, dtype=float)
-        ajar = measure_ajar(door, self.robot.static_map()) if door.hinge_index is not None else None
+        ajar = measure_ajar(door, grid) if door.hinge_index is not None else None
         if ajar is not None and ajar.opens is not None:
             center, normal = ajar.doorway_center, ajar.wall_normal
-        view = doorway_seen_through(self.robot.rgbd(), center, normal, door.width, door.height)
+        frame = self.robot.rgbd()
+        turned = self._open_leaf(frame, grid, door)
+        if turned is not None:
+            self.event(f"the leaf turned {turned:.0f} deg from its wall: the door stands open")
+            return Status.SUCCESS
+        view = doorway_seen_through(frame, center, normal, door.width, door.height)
         if view.seen < self.MIN_SEEN:
             self.feedback_message = f"the doorway not in view ({view.seen:.0%} of it)"
             return Status.FAILURE
@@ -425,6 +442,25 @@ class DoorwayClear(RobotBehaviour):
                                  f"{'the door stands open' if clear else 'the leaf is in the way'}")
         self.event(self.feedback_message)
         return Status.SUCCESS if clear else Status.FAILURE
+
+    def _open_leaf(self, frame, grid, door) -> float | None:
+        """The turn (deg) of a leaf in ``frame`` turned ``open_deg`` or more from the map's wall
+        with an edge within HINGE_NEAR of ``door``'s hinge; None where none is."""
+        if door.hinge_point is None:
+            return None
+        hinge = np.asarray(door.hinge_point, dtype=float)[:2]
+        wall = wall_near(grid, hinge)
+        if wall is None:
+            return None
+        for det in self.detector.detect(frame):
+            leaf = perception.estimate_door_from_detection(frame, det)
+            if leaf is None:
+                continue
+            near = min(float(np.linalg.norm(np.asarray(e, dtype=float)[:2] - hinge)) for e in leaf.edges)
+            turn = leaf_turn_deg(leaf, wall)
+            if near <= self.HINGE_NEAR and turn >= float(self.get_input("open_deg")):
+                return turn
+        return None
 
 
 class LookAtHandle(RobotBehaviour):

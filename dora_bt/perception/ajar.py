@@ -192,8 +192,8 @@ def measure_ajar(door: DoorEstimate, grid, side_margin: float = 0.08, hinge_marg
 
 @dataclass(frozen=True)
 class DoorwayView:
-    """How much of a doorway a depth frame sees through: ``clear`` of the samples in view that
-    lie beyond the doorway's plane by ``beyond`` m or more (the room behind, past the leaf),
+    """How much of a doorway a depth frame sees through: ``clear`` of the samples in view whose
+    depth lies beyond the doorway's plane by ``beyond`` m or more (the room behind, past the leaf),
     ``seen`` of all samples in view with a depth return."""
 
     clear: float
@@ -201,13 +201,14 @@ class DoorwayView:
 
 
 def doorway_seen_through(frame, center: np.ndarray, normal: np.ndarray, width: float, height: float,
-                         beyond: float = 0.3) -> DoorwayView:
+                         beyond: float = 1.0) -> DoorwayView:
     """Sample the doorway (the opening in the wall, ``center`` at its middle on the wall's line,
     ``normal`` the wall's, ``width`` and ``height`` m) on a grid of its middle 70 % across and
     from 0.4 m up to 0.2 m below its top, and compare each sample's depth in ``frame`` with the
     depth its point has on the doorway's plane. A leaf turned open by ``a`` covers ``cos a`` of
     the doorway's width seen square on (half of it at 60 deg, 17 % at 80 deg): a doorway seen
-    through at 90 % stands open to about 85 deg."""
+    through at 90 % stands open to about 85 deg. ``beyond`` 1 m: the leaf of a push door stands up
+    to its width behind the doorway, and at 0.3 m a leaf 60 deg open read 77 % seen through."""
     n = np.asarray(normal, dtype=float).copy()
     n[2] = 0.0
     n /= np.linalg.norm(n)

@@ -18,7 +18,7 @@ def bench(*args, tmp_path):
 
 
 def test_bench_sim_prints_every_figure(tmp_path):
-    out = bench("sim", tmp_path=tmp_path)
+    out = bench("sim", "--runs", "1", tmp_path=tmp_path)  # one round of the mission (the benchmark's default 3)
     for key in ("mj_step_ms", "ik_solve_ms", "rgb_640x480_ms", "depth_640x480_ms", "physics_ik_100hz_realtime_factor"):
         assert out[key] > 0
 

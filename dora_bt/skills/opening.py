@@ -161,7 +161,7 @@ class _OpenLaw(ForceLaw):
         # And off the jambs, the casing and the wall by the doorway, as its laser sees them.
         self._keepout = BaseKeepout(robot, tg.p_hinge_world, self._width + self.SCAN_REACH,
                                     skill.clearance_stop) if self.base_guard and hasattr(robot, "scan") else None
-        self._keepout_stopped = False
+        self._keepout_held = False
         self._keepout_told_at = -math.inf
         self._lead_since: float | None = None  # s: since when the set-point leads the hand by LEAD_MAX
 
@@ -342,14 +342,15 @@ class _OpenLaw(ForceLaw):
             self._stop(T, None, None, t)
             return T, whole_body
         held_back = self._lead_since is not None and t - self._lead_since >= self.HELD_LEAD_S
-        if (self._base_stopped or self._keepout_stopped) and (self._at_reach(T_world_hand) or held_back):
+        at_reach = (self._base_stopped or self._keepout_held) and self._at_reach(T_world_hand)
+        if (self._base_stopped or self._keepout_held) and (at_reach or held_back):
             # The base stands (the leaf or the doorway too near it) and the arm has pushed on
             # to its reach: further on, its elbow straightens and the grasp takes the load (the
             # hand stopped dead, 76 and 101 N a sample apart, on the push door of BaseKeepout),
             # or the hand no longer follows its set-point, which the arm cannot reach in that
             # orientation (57 N held, then 98 N, 1.28 m from the shoulder: ajar campaign seed
             # 317, episode 19).
-            how = "the hand no longer follows" if held_back and not self._at_reach(T_world_hand) else "the arm at its reach"
+            how = "the arm at its reach" if at_reach else "the hand no longer follows"
             text = (f"{how} ({self._extension:.2f} m from the shoulder) with the base stopped "
                     f"at {math.degrees(out.door_angle_est):.0f} deg (estimated)")
             if out.door_angle_est >= self.skill.target_angle - self.skill.near_done:
@@ -514,8 +515,8 @@ class _OpenLaw(ForceLaw):
         follow_base(self.robot, T_world_hand[:3, 3], sk.reach, sk.bearing_max, gain=sk.base_gain,
                     speed=sk.base_speed * room, turn_rate=sk.base_turn_rate * room, keepout=self._keepout)
         k = self._keepout
-        if k is not None and k.held != self._keepout_stopped:
-            self._keepout_stopped = k.held
+        if k is not None and k.held != self._keepout_held:
+            self._keepout_held = k.held
             if k.held and self.robot.time >= self._keepout_told_at + 2.0:  # once, not on every stop and go
                 self._keepout_told_at = self.robot.time
                 self.events.append(f"what the laser sees by the doorway {k.clearance * 100:.1f} cm from the robot's "

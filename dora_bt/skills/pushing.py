@@ -357,26 +357,22 @@ class PushLeaf(LawSkill):
         return None
 
     def _next_move(self, robot: Robot) -> None:
-        self._yaw, via = self._yaws.pop(0)
+        """The next of ``approach_yaws``: by way of a pose farther in front of the face, the last
+        leg straight in along the leaf's normal, so that the arm does not sweep across the leaf
+        (nor the fingers come down on the lever's bar) on its way; the arm keeps off the leaf and
+        the doorway's walls and casing (arm only)."""
+        self._yaw = self._yaws.pop(0)
         T = self.pre_contact_pose(self._yaw)
-        if via:
-            # by way of a pose farther in front of the face: the last leg goes straight in
-            # along the leaf's normal, and the arm does not sweep across the leaf on its way
-            T_via = T.copy()
-            _, d = _leaf_axes(self.target.closed().latch_dir_world[:2], self.target.closed().n_open_world[:2],
-                              self.target.initial_angle)
-            T_via[:2, 3] -= d * VIA_BACK
-            self._via = MoveHand(T_via, tol_m=0.03, tol_rad=0.1, settle_s=0.0, timeout=self.move_timeout / 2,
-                                 avoid_collisions=True)
-            self._via.start(robot)
-            self._move_started = False
-        else:
-            self._move_started = True
-        # The arm keeps off the leaf and the doorway's walls and casing on the way (arm only).
-        self._move = MoveHand(T, tol_m=0.01, tol_rad=0.05, settle_s=0.2,
-                              timeout=self.move_timeout if via else 2 * self.move_timeout, avoid_collisions=True)
-        if not via:
-            self._move.start(robot)
+        T_via = T.copy()
+        _, d = _leaf_axes(self.target.closed().latch_dir_world[:2], self.target.closed().n_open_world[:2],
+                          self.target.initial_angle)
+        T_via[:2, 3] -= d * VIA_BACK
+        self._via = MoveHand(T_via, tol_m=0.03, tol_rad=0.1, settle_s=0.0, timeout=self.move_timeout / 2,
+                             avoid_collisions=True)
+        self._via.start(robot)
+        self._move_started = False
+        self._move = MoveHand(T, tol_m=0.01, tol_rad=0.05, settle_s=0.2, timeout=self.move_timeout,
+                              avoid_collisions=True)
 
     def _fail(self, robot: Robot, kind: str, message: str) -> SkillResult:
         self.fault_kind, self._fault_message = kind, message
@@ -390,7 +386,7 @@ class PushLeaf(LawSkill):
             # there: from the folded arm that way the fingers came down on the lever's bar, which
             # stands out of the face above the contact, and pushed on it until the move timed out,
             # shoving the base into the wall beside the doorway (ajar campaign seed 317, episode 16).
-            self._yaws = [(yaw, True) for yaw in self.approach_yaws]
+            self._yaws = list(self.approach_yaws)
             self._next_move(robot)
         if self._law is None and not self._move_started:
             r = self._via.poll(robot)

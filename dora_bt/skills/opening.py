@@ -159,8 +159,8 @@ class _OpenLaw(ForceLaw):
         self._base_recheck_at = -math.inf
         self._base_stopped = False
         # And off the jambs, the casing and the wall by the doorway, as its laser sees them.
-        self._keepout = BaseKeepout(robot, tg.p_hinge_world, self._width + self.SCAN_REACH,
-                                    skill.clearance_stop) if self.base_guard and hasattr(robot, "scan") else None
+        self._keepout = BaseKeepout.around(robot, tg.p_hinge_world, self._width + self.SCAN_REACH,
+                                           skill.clearance_stop) if self.base_guard else None
         self._keepout_held = False
         self._keepout_told_at = -math.inf
         self._lead_since: float | None = None  # s: since when the set-point leads the hand by LEAD_MAX
@@ -584,6 +584,13 @@ class BaseKeepout:
         self._at = -math.inf
         self.clearance = math.inf  # m, the base to the nearest return now
         self.held = False  # the last command was cut to under HELD of itself, drive and turn both
+
+    @classmethod
+    def around(cls, robot: Robot, center: np.ndarray, radius: float, stop: float = 0.03) -> "BaseKeepout | None":
+        """The keepout for ``robot``, or None where it has no laser or no model of its body."""
+        if not (hasattr(robot, "scan") and hasattr(robot, "body_boxes")):
+            return None
+        return cls(robot, center, radius, stop)
 
     def _look(self) -> None:
         t = self.robot.time

@@ -137,8 +137,7 @@ class _PushLaw(ForceLaw):
         self._stall = (0.0, self.angle)  # (t, angle) of the last progress
         self._stall_force = 0.0  # N, the largest push since
         # The following base keeps off the jambs, the casing and the wall (BaseKeepout).
-        self._keepout = (BaseKeepout(robot, self.h, self.radius + 1.2)
-                         if hasattr(robot, "scan") and hasattr(robot, "body_boxes") else None)
+        self._keepout = BaseKeepout.around(robot, self.h, self.radius + 1.2)
 
     def angle_of(self, p: np.ndarray) -> float:
         """The leaf's angle (rad) with the hand on its face: the hand's bearing about the
@@ -329,8 +328,7 @@ class PushLeaf(LawSkill):
         # it (ajar campaign seed 317, episode 21).
         h = self.target.p_hinge_world
         radius = float(np.linalg.norm((self.target.p_handle_world - h)[:2]))
-        self._keepout = (BaseKeepout(robot, h, radius + 1.2)
-                         if hasattr(robot, "scan") and hasattr(robot, "body_boxes") else None)
+        self._keepout = BaseKeepout.around(robot, h, radius + 1.2)
 
     def _drive_in(self, robot: Robot) -> str | None:
         """One step of the straight drive from the stand-off into the doorway, to

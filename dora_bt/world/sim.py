@@ -192,6 +192,8 @@ class World:
         self.ik = ArmIK(m, door_geoms=door_geoms, arm_geoms=arm_geoms, frame_geoms=frame_geoms)
         self._arm_dofs = np.array(self.ik.arm_dofs)  # an index array: a list is converted on every use
         self._arm_link_bodies = np.array([b for b in range(m.nbody) if m.body(b).name.startswith("ur_")])
+        self._is_arm_link = np.zeros(m.nbody, dtype=bool)  # body id -> on the arm (a lookup, not np.isin)
+        self._is_arm_link[self._arm_link_bodies] = True
         # Contiguous index sets as slices (a view, not a gather), where they are.
         self._arm_qpos_at = _as_slice(self._arm_qpos)
         self._arm_act_at = _as_slice(self._arm_act)
@@ -670,10 +672,10 @@ class SimRobot:
         tau = np.zeros(len(ARM_JOINTS))
         n = d.ncon
         if n:
-            links = w._arm_link_bodies
+            links = w._is_arm_link
             b1 = m.geom_bodyid[d.contact.geom1[:n]]
             b2 = m.geom_bodyid[d.contact.geom2[:n]]
-            on1, on2 = np.isin(b1, links), np.isin(b2, links)
+            on1, on2 = links[b1], links[b2]
             f6, jacp = self._f6, self._jacp
             for i in np.nonzero(on1 != on2)[0]:
                 mujoco.mj_contactForce(m, d, int(i), f6)

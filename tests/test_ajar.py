@@ -285,3 +285,41 @@ def test_how_much_of_a_doorway_is_seen_through(dora_world, angle, lo, hi):
     view = doorway_seen_through(world.robot.rgbd(), truth.center, truth.normal, truth.width, truth.height)
     assert view.seen > 0.6  # the rest above or below the field of view
     assert lo <= view.clear <= hi, view
+
+
+@pytest.mark.parametrize("angle, hinge, seed, lateral", [(70.0, "right", 51, 0.1), (78.0, "left", 52, -0.2),
+                                                         (45.0, "left", 53, 0.3), (0.0, "right", 54, 0.0)])
+def test_a_push_leaf_seen_edge_on_is_found_about_the_hinge_measured_before(dora_world, angle, hinge, seed, lateral):
+    """From the stand-off, a push door's leaf 70-80 deg open is seen nearly edge on: no handle, and
+    the detector's plane there read as a pull door hinged on the wrong side (ajar seed 323, episode 11: the opening stopped at the arm's reach
+    at 78 deg, and the leaf attempt found nothing to push). About the hinge measured before, its
+    depth points give its angle; a closed leaf reads less than the 10 deg DetectHandle pushes
+    from. The prior here is the
+    truth's closed door, its hinge moved 2 cm along the wall, as a measurement would have it."""
+    from dora_bt.perception.ajar import leaf_about_hinge
+
+    import mujoco
+
+    world = dora_world("random", door=DoorSpec(opens="push", hinge=hinge, initial_angle=min(angle, 60.0), closer=0.0),
+                       seed=seed, start=Start(distance=2.5, lateral=lateral))
+    # DoorSpec takes a door up to 60 deg ajar; one pushed further (as a stopped opening leaves it)
+    # is turned there in the simulator.
+    hinge_joint = world.model.joint(world.scene.door.hinge_joint).id
+    world.data.qpos[world.model.jnt_qposadr[hinge_joint]] = math.radians(angle)
+    mujoco.mj_forward(world.model, world.data)
+    truth = world.truth.door()
+    assert math.degrees(truth.angle) == pytest.approx(angle, abs=0.1)
+    frame = world.robot.rgbd()
+    normal = np.asarray(truth.normal, dtype=float)
+    latch = truth.handle_point_closed - truth.hinge_point
+    latch = latch - (latch @ normal) * normal
+    latch[2] = 0.0
+    latch /= np.linalg.norm(latch)
+    hinge_point = truth.hinge_point + 0.02 * latch
+    radius = float(np.linalg.norm((truth.handle_point_closed - truth.hinge_point)[:2])) + 0.12
+    found = leaf_about_hinge(frame, hinge_point, latch, normal, radius)
+    if angle == 0.0:
+        assert found is None or found.angle_deg < DetectHandle.LAST_LEAF_MIN_DEG
+    else:
+        assert found is not None
+        assert found.angle_deg == pytest.approx(angle, abs=5.0)

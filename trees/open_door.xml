@@ -92,7 +92,7 @@
   </BehaviorTree>
   <BehaviorTree ID="GraspAndOpen">
     <Sequence name="GraspAndOpenSteps">
-      <DetectHandle name="DetectHandle" frames="3" door="{door}" handle="{handle}" hinge="{hinge}" target="{target}"
+      <DetectHandle name="DetectHandle" frames="3" door="{door}" handle="{handle}" hinge="{hinge}" target="{target}" last="{target}"
                     measured="{door_close}" push_leaf="true" leaf_above="{leaf_above}"/>
       <!-- On arrival, the door's face is measured again: wheels that slipped on the way show. -->
       <NavigateToHandle name="ApproachHandle" target="{target}" door="{door_close}" corrected="{target}"/>

@@ -5,6 +5,8 @@ estimates are fused over ``frames`` frames with median/MAD outlier rejection.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from py_trees.ports import PortInformation
 
@@ -12,7 +14,8 @@ import dataclasses
 
 from .. import perception
 from ..errors import DoraError
-from ..perception.ajar import AJAR_DEG, doorway_seen_through, leaf_turn_deg, measure_ajar, wall_near
+from ..perception.ajar import AJAR_DEG, doorway_seen_through, leaf_about_hinge, leaf_turn_deg, measure_ajar, wall_near
+from ..perception.estimation import EstimatorConfig
 from ..perception.holes import fill_speckle_holes
 from ..navigation import PathFollower, PlanningError
 from ..skills.target import DoorTarget
@@ -298,6 +301,9 @@ class DetectHandle(_FrameCollector):
         "frames": parameter(int, 5, "frames to fuse"),
         "push_leaf": parameter(bool, False, "a push door too far open to grasp: target its leaf (by='leaf') instead of failing"),
         "leaf_above": parameter(float, 40.0, "with push_leaf: a push door open more than this (deg) is pushed by its leaf"),
+        "last": PortInformation(data_type=DoorTarget, required=False,
+                                description="with push_leaf: the target of the attempt before; a push door's leaf "
+                                            "whose handle is not seen now is found about that target's hinge"),
     }
     OUTPUT_PORTS = {
         "handle": PortInformation(data_type=perception.HandleEstimate, required=False, description="HandleEstimate (world)"),
@@ -313,6 +319,11 @@ class DetectHandle(_FrameCollector):
     # campaign (every one of 13 below 40 deg opened).
     AJAR_MAX_DEG = {"pull": 75.0, "push": 40.0}
     LEAF_MAX_DEG = 80.0  # a push door further open than this is not pushed either (it is about open)
+    # A leaf found about the last attempt's hinge (_leaf_of_last): pushed up to here (short of
+    # the 90 deg that count as open), its handle's radius plus this (m) searched.
+    # From LAST_LEAF_MIN_DEG (a leaf nearer its wall is a plane the detector takes, or closed).
+    LAST_LEAF_MIN_DEG, LAST_LEAF_MAX_DEG, LAST_LEAF_BEYOND = 10.0, 88.0, 0.12
+    LEAF_THICKNESS = EstimatorConfig.thickness_prior  # m: between a leaf's faces
 
     def initialise(self) -> None:
         self._reset_collection()
@@ -334,6 +345,10 @@ class DetectHandle(_FrameCollector):
         door = self._fused() or self.get_input("door")
         fused_handle = perception.fuse_handle_estimates(self._handles) if self._handles else None
         if door is None or fused_handle is None or door.hinge_point is None or door.opens is None:
+            target = self._leaf_of_last()
+            if target is not None:
+                self._set_output("target", target)
+                return Status.SUCCESS
             self.feedback_message = "no handle/hinge found"
             self.event(self.feedback_message)
             return Status.FAILURE
@@ -386,6 +401,43 @@ class DetectHandle(_FrameCollector):
             f"hinge {door.hinge_side}, door opens {door.opens}"
         )
         return Status.SUCCESS
+
+
+    def _leaf_of_last(self) -> DoorTarget | None:
+        """Where no handle is seen: a push door's leaf (``push_leaf``) found turned about the
+        hinge of the attempt before (``last``), in the frames taken, as the target that pushes
+        it open (``by="leaf"``); None where there is no such leaf, or it stands outside
+        ``leaf_above`` (LAST_LEAF_MIN_DEG at least) .. LAST_LEAF_MAX_DEG. From the stand-off, a leaf pushed 70-80 deg open
+        is seen nearly edge on: no plane for the detector, no handle (ajar campaign seed 323,
+        episode 11: the opening stopped at the arm's reach at 78 deg, and the leaf attempt
+        found nothing to push)."""
+        last = self.input_or_none("last")
+        if last is None or last.opens != "push" or not self.get_input("push_leaf") or self.last_frame is None:
+            return None
+        closed = last.closed()
+        radius = float(np.linalg.norm((closed.p_handle_world - closed.p_hinge_world)[:2])) + self.LAST_LEAF_BEYOND
+        found = leaf_about_hinge(self.last_frame, closed.p_hinge_world, closed.latch_dir_world, closed.n_open_world, radius)
+        if found is None:
+            return None
+        low = max(float(self.get_input("leaf_above")), self.LAST_LEAF_MIN_DEG)
+        if not low <= found.angle_deg <= self.LAST_LEAF_MAX_DEG:
+            self.event(f"no handle seen; the leaf found {found.angle_deg:.0f} deg open about the hinge measured "
+                       f"before: not pushed from there ({low:.0f}-{self.LAST_LEAF_MAX_DEG:.0f} deg)")
+            return None
+        turned = closed.turned_open(math.radians(found.angle_deg))
+        spindle = turned.spindle_world
+        n_robot = -turned.n_open_world
+        # The contact on the robot's face, at the spindle's radius (target_on_leaf): the hinge
+        # point of a push door lies on the leaf's far face.
+        face = float((spindle - turned.p_hinge_world) @ n_robot) - self.LEAF_THICKNESS
+        contact = spindle - face * n_robot
+        contact[2] = max(spindle[2] - LEAF_PUSH_BELOW_HANDLE, LEAF_PUSH_MIN_HEIGHT)
+        hinge = np.array([turned.p_hinge_world[0], turned.p_hinge_world[1], contact[2]])
+        self.event(f"no handle seen: the leaf found {found.angle_deg:.0f} deg open about the hinge measured before "
+                   f"({found.inliers} depth points on it): pushing it open by its leaf")
+        return DoorTarget(p_handle_world=contact, lever_dir_world=turned.lever_dir_world, n_open_world=turned.n_open_world,
+                          p_hinge_world=hinge, opens="push", handle_length=turned.handle_length,
+                          initial_angle=math.radians(found.angle_deg), by="leaf")
 
 
 class DoorwayClear(RobotBehaviour):

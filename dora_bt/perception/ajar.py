@@ -232,3 +232,63 @@ def doorway_seen_through(frame, center: np.ndarray, normal: np.ndarray, width: f
         return DoorwayView(0.0, 0.0)
     clear = depth[returned] > p_cam[ok, 2][returned] + beyond
     return DoorwayView(float(clear.mean()), float(returned.sum()) / len(pts))
+
+
+@dataclass(frozen=True)
+class LeafAboutHinge:
+    """A leaf found turned about a hinge known beforehand: ``angle_deg`` open (0 = closed),
+    from ``inliers`` depth points that lie on it (of ``candidates`` near enough to the hinge to
+    be on it at some angle)."""
+
+    angle_deg: float
+    inliers: int
+    candidates: int
+
+
+def leaf_about_hinge(frame, hinge: np.ndarray, latch_dir: np.ndarray, open_dir: np.ndarray, radius: float,
+                     z_range: tuple[float, float] = (0.3, 1.8), max_deg: float = 120.0, tolerance: float = 0.04,
+                     min_inliers: int = 150) -> LeafAboutHinge | None:
+    """How far a leaf hinged at ``hinge`` (a point on its vertical axis) stands open, from the
+    depth points of ``frame``: the leaf, seen from above, is a segment from the hinge out to
+    ``radius`` m, along ``latch_dir`` (unit, x-y) when closed and turned towards ``open_dir``
+    (unit, x-y: the side it opens to) as it opens. Each angle from 0 to ``max_deg`` is scored by
+    the points within ``tolerance`` m of its segment, between 0.15 m from the hinge (clear of
+    the jamb) and ``radius``, at heights ``z_range`` (m); the best is refined to the principal
+    direction of its points. For a leaf the detector cannot take as a plane: a push door's
+    leaf turned 70-80 deg from the doorway is seen nearly edge on, a band a few centimetres
+    wide, its points strewn along the camera's rays. None where fewer than ``min_inliers``
+    points lie on any angle's segment."""
+    h = np.asarray(hinge, dtype=float)[:2]
+    lat = np.asarray(latch_dir, dtype=float)[:2]
+    lat = lat / np.linalg.norm(lat)
+    side = np.asarray(open_dir, dtype=float)[:2]
+    side = side - float(side @ lat) * lat
+    side = side / np.linalg.norm(side)
+    step = 2  # every other pixel each way: a quarter of the points is plenty for one angle
+    valid = np.zeros(frame.depth.shape, dtype=bool)
+    valid[::step, ::step] = True
+    p = frame.points_world(valid)
+    p = p[(p[:, 2] > z_range[0]) & (p[:, 2] < z_range[1])]
+    d = p[:, :2] - h
+    r = np.hypot(d[:, 0], d[:, 1])
+    # On the opening side of the wall's line (a few cm of the wall's own face excepted), near the hinge
+    ahead = d @ side
+    keep = (r > 0.15) & (r < radius) & (ahead > 0.5 * tolerance)
+    d, r = d[keep], r[keep]
+    if len(d) < min_inliers:
+        return None
+    angles = np.radians(np.arange(0.0, max_deg + 0.5, 1.0))
+    u = np.cos(angles)[:, None] * lat + np.sin(angles)[:, None] * side  # (angles, 2)
+    off = np.abs(d[:, 0][None] * u[:, 1, None] - d[:, 1][None] * u[:, 0, None])  # (angles, points)
+    along = d @ u.T  # (points, angles)
+    counts = ((off < tolerance) & (along.T > 0)).sum(axis=1)
+    best = int(np.argmax(counts))
+    if counts[best] < min_inliers:
+        return None
+    on = (off[best] < tolerance) & (along[:, best] > 0)
+    q = d[on]
+    # The principal direction through the hinge (not through the points' mean: the hinge is known)
+    w, vecs = np.linalg.eigh(q.T @ q)
+    v = vecs[:, 1] if float(vecs[:, 1] @ u[best]) > 0 else -vecs[:, 1]
+    angle = float(np.degrees(np.arctan2(float(v @ side), float(v @ lat))))
+    return LeafAboutHinge(angle, int(on.sum()), int(len(d)))

@@ -142,6 +142,19 @@ class DoorTarget:
         T[:3, :3], T[:3, 3] = R, h - R @ h
         return dataclasses.replace(self.moved(T), initial_angle=0.0)
 
+    def turned_open(self, angle: float) -> "DoorTarget":
+        """The target with its leaf standing ``angle`` rad open (in [0, pi/2)): the closed
+        target turned about the hinge axis the way that takes the handle along
+        ``n_open_world``."""
+        closed = self.closed()
+        lat = closed.latch_dir_world
+        sign = 1.0 if float(np.cross(lat, closed.n_open_world) @ Z_WORLD) > 0 else -1.0
+        R = _rotation(Z_WORLD, sign * angle)
+        h = closed.p_hinge_world
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, h - R @ h
+        return dataclasses.replace(closed.moved(T), initial_angle=float(angle))
+
     def grasp_pose(self, yaw: float = 0.0) -> np.ndarray:
         """T_world_hand with the hand frame's origin on the grasp point (module docstring).
 

@@ -323,3 +323,34 @@ def test_a_push_leaf_seen_edge_on_is_found_about_the_hinge_measured_before(dora_
     else:
         assert found is not None
         assert found.angle_deg == pytest.approx(angle, abs=5.0)
+
+
+# A narrow push door 47 deg ajar whose hinge's friction holds the leaf (6.7 N m, a 57 kg leaf),
+# pushed by its leaf (ajar campaign seed 331, episode 36): the impact reflex took the hand 4 mm
+# off the leaf on every touch, it touched again 18-20 N harder in a tick, and so every 0.4 s; the
+# push failed 'door blocked' at 48 deg with 42 N. Held at the hand instead, the push breaks the
+# friction and the leaf opens.
+HELD_BY_ITS_FRICTION = (
+    "--seed 1265979201 --start=3.116596117003753,-0.42978660810737246,-0.6659109219202244 --door "
+    "width=0.748440061028151 --door height=1.958291493258761 --door thickness=0.05335861308773837 --door "
+    "mass=57.21432579305687 --door hinge=right --door opens=push --door handle_height=1.0689603610439624 --door "
+    "handle_length=0.16828246460944088 --door damping=15.399576172871466 --door friction=6.734656583485692 --door "
+    "closer=3.6181014222097803 --door latch=true --door release_angle=0.22905491951886386 --door "
+    "lever_stiffness=3.791570630837116 --door initial_angle=46.625634822104466 --look "
+    "wall=0.8171212167977414,0.8586847189898719,0.7307344478476362 --look "
+    "casing=0.8887630852305408,0.300853430794576,0.6346988418357331 --look "
+    "leaf=0.7109271696619553,0.7510858457601632,0.6328378190266796 --look "
+    "handle=0.3176796071617225,0.6586149197584314,0.14606821281006185 --noise depth_k=0.01130766210322915"
+)
+
+
+def test_a_leaf_its_hinge_holds_is_pushed_past_its_friction(capsys):
+    import json
+
+    from dora_bt import cli
+
+    cli.main(["run", "--scene", "random", *HELD_BY_ITS_FRICTION.split(), "--no-record", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "SUCCESS" and out["door_opened"], out["reason"]
+    assert out["base_contact_ticks"] == 0
+    assert out["peak_force_n"] <= 88.0

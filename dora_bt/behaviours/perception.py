@@ -253,33 +253,19 @@ def target_at_handle(handle, n_open, p_hinge, opens: str, initial_angle: float =
 # fingers caught it on the way in and shoved the base into the wall: ajar campaign seed 319, episode 24)
 LEAF_PUSH_BELOW_HANDLE = 0.3
 LEAF_PUSH_MIN_HEIGHT = 0.6  # m above the floor
-# m: the contact this far inside the spindle's radius, towards the hinge. At the spindle's radius
-# (5-7 cm from the free edge) the fingers, sliding out along the leaf with the contact's friction,
-# pushed on the leaf's edge, across it and not about the hinge; the leaf did not move at 36 N
-# (ajar campaign seeds 331 and 333, episodes 36 and 28).
-LEAF_PUSH_INSIDE = 0.1
-
-
-def _inside(contact: np.ndarray, hinge: np.ndarray) -> np.ndarray:
-    """``contact`` moved LEAF_PUSH_INSIDE m towards the vertical through ``hinge``."""
-    d = np.asarray(contact, dtype=float)[:2] - np.asarray(hinge, dtype=float)[:2]
-    out = np.asarray(contact, dtype=float).copy()
-    out[:2] -= LEAF_PUSH_INSIDE * d / np.linalg.norm(d)
-    return out
 
 
 def target_on_leaf(handle, door, initial_angle: float) -> DoorTarget:
     """The DoorTarget that pushes the open leaf of a push door ``door`` (its DoorEstimate
     measured against the map, :func:`dora_bt.perception.ajar.measure_ajar`) by its face
     (``by="leaf"``, :class:`dora_bt.skills.pushing.PushLeaf`): the contact is on the face
-    the camera sees, ``LEAF_PUSH_INSIDE`` m inside the radius of the lever's spindle (near the
-    free edge) and ``LEAF_PUSH_BELOW_HANDLE`` m below it."""
+    the camera sees, at the radius of the lever's spindle (near the free edge),
+    ``LEAF_PUSH_BELOW_HANDLE`` m below it."""
     n_view = np.asarray(door.normal_to_viewer, dtype=float)
     length = float(np.clip(handle.length, 0.05, 0.3))
     spindle = handle.grasp_point - handle.lever_direction * length / 2
     contact = spindle - float((spindle - door.center) @ n_view) * n_view  # on the face
     contact[2] = max(spindle[2] - LEAF_PUSH_BELOW_HANDLE, LEAF_PUSH_MIN_HEIGHT)
-    contact = _inside(contact, door.hinge_point)
     hinge = np.array([door.hinge_point[0], door.hinge_point[1], contact[2]])
     return DoorTarget(p_handle_world=contact, lever_dir_world=handle.lever_direction, n_open_world=-n_view,
                       p_hinge_world=hinge, opens="push", handle_length=length, initial_angle=initial_angle,
@@ -446,7 +432,6 @@ class DetectHandle(_FrameCollector):
         face = float((spindle - turned.p_hinge_world) @ n_robot) - self.LEAF_THICKNESS
         contact = spindle - face * n_robot
         contact[2] = max(spindle[2] - LEAF_PUSH_BELOW_HANDLE, LEAF_PUSH_MIN_HEIGHT)
-        contact = _inside(contact, turned.p_hinge_world)
         hinge = np.array([turned.p_hinge_world[0], turned.p_hinge_world[1], contact[2]])
         self.event(f"no handle seen: the leaf found {found.angle_deg:.0f} deg open about the hinge measured before "
                    f"({found.inliers} depth points on it): pushing it open by its leaf")

@@ -14,8 +14,8 @@ the leaf and lets the hand slide along it:
 * along ``d`` the set-point moves at ``speed * clip((hold - F_n) / (hold - push), -1, 1)``
   m/s, ``F_n`` the contact force along ``d`` (conditioned: :class:`WrenchConditioner`):
   full speed up to ``push_force``, slower as the force nears ``hold_force``, backing off
-  above it. An impact (``F_n`` up ``REFLEX_RISE`` N in one tick) puts the set-point
-  behind the hand at once, and after an impact or a hold the push resumes slowly
+  above it. An impact (``F_n`` up ``REFLEX_RISE`` N in one tick) brings the set-point
+  back to the hand at once, and after an impact or a hold the push resumes slowly
   (``IMPACT_SCALE``, ``RECOVER_S``). A set-point never leads the hand by more than
   ``max_lead`` m (no wind-up against a door that does not give);
 * along ``u`` it holds the contact's radius about the hinge, giving way to the contact's
@@ -66,7 +66,12 @@ from .target import Z_WORLD, DoorTarget, leaf_push_base_pose
 SETTLE_TICKS = 30  # control ticks (0.3 s) the hand rests before the wrist is tared
 CONTACT_N = 3.0  # N along the leaf's normal: the fingers touch it
 REFLEX_RISE = 15.0  # N in one control tick along the leaf's normal: an impact (a leaf's stick-slip: 8-12 N)
-REFLEX_BACK = 0.004  # m: the set-point behind the hand after an impact
+# m: the set-point behind the hand after an impact. At 4 mm the hand left a leaf that its hinge's
+# friction held: it touched it again at the resumed speed, the force rose 18-20 N in a tick (the arm
+# and the contact: about 100 kN/m), the reflex fired again, and so every 0.4 s; the friction was
+# never overcome and the push failed 'door blocked' at 36-42 N (ajar campaign seeds 331 and 333,
+# episodes 36 and 28). Held where the hand is, the slow resumption loads the leaf 5-7 N a tick.
+REFLEX_BACK = 0.0
 RADIAL_GIVE = 0.003  # m/s per N along the leaf
 VIA_BACK = 0.15  # m: the approach comes in along the leaf's normal from this far in front of the pre-contact
 IMPACT_SCALE, RECOVER_S = 0.1, 2.0  # the push's speed scale after an impact, and its recovery (s)  # N along the leaf's normal: the fingers touch it
@@ -222,7 +227,7 @@ class _PushLaw(ForceLaw):
         if f_n - self._f_n_prev > REFLEX_RISE:
             self._scale = IMPACT_SCALE
             # An impact (the leaf met something, or the hand met the leaf fast): the set-point
-            # goes back behind the hand at once, rather than at the regulation's pace.
+            # comes back to the hand at once, rather than at the regulation's pace.
             self.p_cmd[:2] = p_hand[:2] - REFLEX_BACK * d
             self.events.append(f"impact: |F_n| rose {f_n - self._f_n_prev:.0f} N in one tick at "
                                f"{math.degrees(self.angle):.0f} deg (estimated): set-point back")

@@ -132,7 +132,8 @@ from dora_bt.skills.target import BASE_HALF_LENGTH, BASE_HALF_WIDTH, leaf_push_b
     (30.0, "push", True, "handle"),
     (50.0, "push", True, "leaf"),
     (50.0, "push", False, "refuse"),  # open_and_pass.xml keeps the refusal
-    (85.0, "push", True, "refuse"),
+    (85.0, "push", True, "leaf"),  # short of the 89 deg DoorwayClear takes for open
+    (89.0, "push", True, "refuse"),
     (60.0, "pull", True, "handle"),
     (80.0, "pull", True, "refuse"),  # a pull door is never pushed
 ])
@@ -317,12 +318,13 @@ def test_a_push_leaf_seen_edge_on_is_found_about_the_hinge_measured_before(dora_
     latch /= np.linalg.norm(latch)
     hinge_point = truth.hinge_point + 0.02 * latch
     radius = float(np.linalg.norm((truth.handle_point_closed - truth.hinge_point)[:2])) + 0.12
-    found = leaf_about_hinge(frame, hinge_point, latch, normal, radius)
+    # The truth's hinge point lies on the axis, and the axis on the push side's face of the leaf.
+    found = leaf_about_hinge(frame, hinge_point, latch, normal, radius, face_offset=world.scene.door.spec.thickness)
     if angle == 0.0:
         assert found is None or found.angle_deg < DetectHandle.LAST_LEAF_MIN_DEG
     else:
         assert found is not None
-        assert found.angle_deg == pytest.approx(angle, abs=5.0)
+        assert found.angle_deg == pytest.approx(angle, abs=2.0)
 
 
 # A narrow push door 47 deg ajar whose hinge's friction holds the leaf (6.7 N m, a 57 kg leaf),
@@ -354,3 +356,24 @@ def test_a_leaf_its_hinge_holds_is_pushed_past_its_friction(capsys):
     assert out["status"] == "SUCCESS" and out["door_opened"], out["reason"]
     assert out["base_contact_ticks"] == 0
     assert out["peak_force_n"] <= 88.0
+
+
+@pytest.mark.parametrize("angle, expected", [(84.0, "FAILURE"), (95.0, "SUCCESS")])
+def test_a_push_leaf_stands_open_by_its_angle_about_the_hinge(dora_world, run_node, angle, expected):
+    """DoorwayClear reads a push door's leaf about the hinge measured before, not by how much of
+    the doorway it sees through: from the stand-off, 73-100 % of a doorway is seen through at 84
+    deg, and 90 % passed leaves at 84-85 deg for open (ajar campaign seed 341). The door is measured
+    closed with its handle (DetectHandle), then its leaf turned in the simulator."""
+    import mujoco
+
+    world = dora_world("random", door=DoorSpec(opens="push", hinge="right", closer=0.0), seed=58,
+                       start=Start(distance=2.5, lateral=0.4))
+    measured = run_node("DetectHandle", {"frames": 3, "door": perception.estimate_door(world.robot.rgbd())},
+                        world=world, time_limit=2.0)
+    assert measured.status == "SUCCESS", measured.outcome["reason"]
+    hinge_joint = world.model.joint(world.scene.door.hinge_joint).id
+    world.data.eq_active[world.model.equality(world.scene.door.latch_equality).id] = 0
+    world.data.qpos[world.model.jnt_qposadr[hinge_joint]] = math.radians(angle)
+    mujoco.mj_forward(world.model, world.data)
+    result = run_node("DoorwayClear", {"door": measured.outputs["measured"]}, world=world, time_limit=1.0)
+    assert result.status == expected, result.outcome["reason"]

@@ -151,6 +151,8 @@ class AdaptiveOpen(ForceSkillChain):
     }
     OUTPUT_PORTS = {"fault": PortInformation(data_type=str, required=False, description="'' or the fault kind")}
 
+    AJAR_MARGIN_DEG = 5.0
+
     def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
         self.force_limit = 80.0
@@ -162,8 +164,13 @@ class AdaptiveOpen(ForceSkillChain):
         config = AdaptiveConfig(force_feedback=bool(self.get_input("force_feedback")))
         target = self.get_input("target")
         # A door left ajar has the rest of the way to go (at least 10 deg: a leaf measured
-        # about open still gets a pull to show that it is).
-        target_angle = max(np.deg2rad(float(self.get_input("target_angle_deg"))) - target.initial_angle, np.deg2rad(10.0))
+        # about open still gets a pull to show that it is), and AJAR_MARGIN_DEG more: the leaf's
+        # angle as measured from afar adds its error to the law's (a pull door 56 deg ajar, read
+        # a few degrees more, ended at 89.8 deg: ajar campaign seed 335, episode 9).
+        goal = float(self.get_input("target_angle_deg"))
+        if target.initial_angle > 0.0:
+            goal += self.AJAR_MARGIN_DEG
+        target_angle = max(np.deg2rad(goal) - target.initial_angle, np.deg2rad(10.0))
         return [skills.AdaptiveOpen(target, config=config, force_limit=self.force_limit, target_angle=target_angle)]
 
     def on_poll(self, skill, result) -> None:

@@ -318,7 +318,9 @@ class DetectHandle(_FrameCollector):
     # beyond 40 deg is seen from the doorway too obliquely: 4 of 11 grasped in the ajar
     # campaign (every one of 13 below 40 deg opened).
     AJAR_MAX_DEG = {"pull": 75.0, "push": 40.0}
-    LEAF_MAX_DEG = 80.0  # a push door further open than this is not pushed either (it is about open)
+    # A push door further open than this is not pushed either (open_door.xml's DoorwayClear takes
+    # it for open from 89 deg)
+    LEAF_MAX_DEG = 88.0
     # A leaf found about the last attempt's hinge (_leaf_of_last): pushed up to here (short of
     # the 90 deg that count as open), its handle's radius plus this (m) searched.
     # From LAST_LEAF_MIN_DEG (a leaf nearer its wall is a plane the detector takes, or closed).
@@ -416,7 +418,8 @@ class DetectHandle(_FrameCollector):
             return None
         closed = last.closed()
         radius = float(np.linalg.norm((closed.p_handle_world - closed.p_hinge_world)[:2])) + self.LAST_LEAF_BEYOND
-        found = leaf_about_hinge(self.last_frame, closed.p_hinge_world, closed.latch_dir_world, closed.n_open_world, radius)
+        found = leaf_about_hinge(self.last_frame, closed.p_hinge_world, closed.latch_dir_world, closed.n_open_world, radius,
+                                 face_offset=self.LEAF_THICKNESS)
         if found is None:
             return None
         low = max(float(self.get_input("leaf_above")), self.LAST_LEAF_MIN_DEG)
@@ -464,6 +467,13 @@ class DoorwayClear(RobotBehaviour):
     OUTPUT_PORTS: dict = {}
     MIN_SEEN = 0.5  # of the doorway's samples in view with a depth return
     HINGE_NEAR = 0.35  # m: the open leaf's edge from the doorway's hinge
+    # A push door's leaf, where its depth points show it about the measured hinge, stands open
+    # from this angle (deg). The doorway seen through is no measure of a push leaf's angle: from
+    # the stand-off, 73-100 % of a doorway was seen through at 84 deg, 59-100 % at 90, depending
+    # on the view; and 90 % passed leaves at 84-85 deg for open (ajar seed 341). The angle about
+    # the hinge reads about 1 deg low (tests/test_ajar.py).
+    PUSH_OPEN_DEG = 89.0
+    LEAF_BEYOND = 0.05  # m searched beyond the door's width
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
@@ -481,6 +491,14 @@ class DoorwayClear(RobotBehaviour):
         if ajar is not None and ajar.opens is not None:
             center, normal = ajar.doorway_center, ajar.wall_normal
         frame = self.robot.rgbd()
+        if door.opens == "push" and door.hinge_point is not None:
+            about = self._push_leaf_angle(frame, door, center, normal)
+            if about is not None:
+                open_ = about.angle_deg >= self.PUSH_OPEN_DEG
+                self.feedback_message = (f"the leaf found {about.angle_deg:.0f} deg open about its hinge: "
+                                         f"{'the door stands open' if open_ else 'not open yet'}")
+                self.event(self.feedback_message)
+                return Status.SUCCESS if open_ else Status.FAILURE
         turned = self._open_leaf(frame, grid, door)
         if turned is not None:
             self.event(f"the leaf turned {turned:.0f} deg from its wall: the door stands open")
@@ -494,6 +512,22 @@ class DoorwayClear(RobotBehaviour):
                                  f"{'the door stands open' if clear else 'the leaf is in the way'}")
         self.event(self.feedback_message)
         return Status.SUCCESS if clear else Status.FAILURE
+
+    def _push_leaf_angle(self, frame, door, center: np.ndarray, normal: np.ndarray):
+        """A push door's leaf about its measured hinge (:func:`leaf_about_hinge`), or None where
+        its depth points do not show it. ``center`` and ``normal``: the doorway's middle and its
+        wall's normal (either way)."""
+        hinge = np.asarray(door.hinge_point, dtype=float)
+        n_view = np.asarray(normal, dtype=float).copy()
+        n_view[2] = 0.0
+        if float((frame.T_world_camera[:3, 3] - center)[:2] @ n_view[:2]) < 0:
+            n_view = -n_view  # towards the camera
+        latch = (np.asarray(center, dtype=float) - hinge)[:2]
+        latch = latch - float(latch @ n_view[:2]) * n_view[:2] / float(n_view[:2] @ n_view[:2])
+        if not np.linalg.norm(latch) > 0.1:
+            return None
+        return leaf_about_hinge(frame, hinge, latch, -n_view[:2], float(door.width) + self.LEAF_BEYOND,
+                                face_offset=EstimatorConfig.thickness_prior)
 
     def _open_leaf(self, frame, grid, door) -> float | None:
         """The turn (deg) of a leaf in ``frame`` turned ``open_deg`` or more from the map's wall

@@ -247,14 +247,16 @@ class LeafAboutHinge:
 
 def leaf_about_hinge(frame, hinge: np.ndarray, latch_dir: np.ndarray, open_dir: np.ndarray, radius: float,
                      z_range: tuple[float, float] = (0.3, 1.8), max_deg: float = 120.0, tolerance: float = 0.04,
-                     min_inliers: int = 150) -> LeafAboutHinge | None:
+                     min_inliers: int = 150, face_offset: float = 0.0) -> LeafAboutHinge | None:
     """How far a leaf hinged at ``hinge`` (a point on its vertical axis) stands open, from the
     depth points of ``frame``: the leaf, seen from above, is a segment from the hinge out to
     ``radius`` m, along ``latch_dir`` (unit, x-y) when closed and turned towards ``open_dir``
     (unit, x-y: the side it opens to) as it opens. Each angle from 0 to ``max_deg`` is scored by
     the points within ``tolerance`` m of its segment, between 0.15 m from the hinge (clear of
-    the jamb) and ``radius``, at heights ``z_range`` (m); the best is refined to the principal
-    direction of its points. For a leaf the detector cannot take as a plane: a push door's
+    the jamb) and ``radius``, at heights ``z_range`` (m); the best is refined by least squares
+    to a tenth of a degree, the points taken on the face ``face_offset`` m from the hinge axis's
+    plane on the side the leaf turns from (a push door's axis lies on its far face, the camera
+    sees the near one: read through the axis, a leaf 70 deg open read 66). For a leaf the detector cannot take as a plane: a push door's
     leaf turned 70-80 deg from the doorway is seen nearly edge on, a band a few centimetres
     wide, its points strewn along the camera's rays. None where fewer than ``min_inliers``
     points lie on any angle's segment."""
@@ -287,8 +289,9 @@ def leaf_about_hinge(frame, hinge: np.ndarray, latch_dir: np.ndarray, open_dir: 
         return None
     on = (off[best] < tolerance) & (along[:, best] > 0)
     q = d[on]
-    # The principal direction through the hinge (not through the points' mean: the hinge is known)
-    w, vecs = np.linalg.eigh(q.T @ q)
-    v = vecs[:, 1] if float(vecs[:, 1] @ u[best]) > 0 else -vecs[:, 1]
-    angle = float(np.degrees(np.arctan2(float(v @ side), float(v @ lat))))
+    q_lat, q_side = q @ lat, q @ side
+    # The face at angle a: the points p with p . (sin a, -cos a) = face_offset (in lat, side).
+    fine = np.radians(np.arange(-3.0, 3.05, 0.1)) + angles[best]
+    residual = q_lat[None] * np.sin(fine)[:, None] - q_side[None] * np.cos(fine)[:, None] - face_offset
+    angle = float(np.degrees(fine[int(np.argmin((residual ** 2).sum(axis=1)))]))
     return LeafAboutHinge(angle, int(on.sum()), int(len(d)))

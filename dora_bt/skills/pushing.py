@@ -275,7 +275,7 @@ class PushLeaf(LawSkill):
 
     def __init__(self, target: DoorTarget, *, force_limit: float = 80.0, push_force: float = 20.0,
                  hold_force: float | None = None, target_angle: float = math.pi / 2,
-                 angle_margin: float = math.radians(4.0), speed: float = 0.06, approach_speed: float = 0.04,
+                 angle_margin: float = math.radians(8.0), speed: float = 0.06, approach_speed: float = 0.04,
                  pre_contact: float = 0.06, max_lead: float = 0.03,
                  radial_gain: float = 1.0, stall_s: float = 3.0, backoff: float = 0.08,
                  reach: tuple[float, float] = (0.6, 0.95), bearing_max: float = math.radians(40.0),

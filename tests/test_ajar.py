@@ -360,10 +360,9 @@ def test_a_leaf_its_hinge_holds_is_pushed_past_its_friction(capsys):
 
 @pytest.mark.parametrize("angle, expected", [(84.0, "FAILURE"), (95.0, "SUCCESS")])
 def test_a_push_leaf_stands_open_by_its_angle_about_the_hinge(dora_world, run_node, angle, expected):
-    """DoorwayClear reads a push door's leaf about the hinge measured before, not by how much of
-    the doorway it sees through: from the stand-off, 73-100 % of a doorway is seen through at 84
-    deg, and 90 % passed leaves at 84-85 deg for open (ajar campaign seed 341). The door is measured
-    closed with its handle (DetectHandle), then its leaf turned in the simulator."""
+    """DoorwayClear reads a push door's leaf about the hinge measured before, not only by how much
+    of the doorway it sees through: from this view all of it is seen through at 84 deg. The door is
+    measured closed with its handle (DetectHandle), then its leaf turned in the simulator."""
     import mujoco
 
     world = dora_world("random", door=DoorSpec(opens="push", hinge="right", closer=0.0), seed=58,

@@ -468,12 +468,14 @@ class DoorwayClear(RobotBehaviour):
     MIN_SEEN = 0.5  # of the doorway's samples in view with a depth return
     HINGE_NEAR = 0.35  # m: the open leaf's edge from the doorway's hinge
     # A push door's leaf, where its depth points show it about the measured hinge, stands open
-    # from this angle (deg). The doorway seen through is no measure of a push leaf's angle: from
-    # the stand-off, 73-100 % of a doorway was seen through at 84 deg, 59-100 % at 90, depending
-    # on the view; and 90 % passed leaves at 84-85 deg for open (ajar seed 341). The angle about
-    # the hinge reads about 1 deg low (tests/test_ajar.py).
-    PUSH_OPEN_DEG = 89.0
+    # from PUSH_OPEN_DEG, or from PUSH_OPEN_SEEN_DEG with ``min_clear`` of its doorway seen through.
+    # The doorway seen through alone is no measure of a push leaf's angle: from the stand-off,
+    # 73-100 % of a doorway was seen through at 84 deg and 59-100 % at 90, depending on the view
+    # (four views, turned in the simulator). The angle about the hinge reads about 1 deg low
+    # (tests/test_ajar.py).
+    PUSH_OPEN_DEG, PUSH_OPEN_SEEN_DEG = 89.0, 85.0
     LEAF_BEYOND = 0.05  # m searched beyond the door's width
+    CLEAR_AGREE = 0.35  # of the doorway seen through beyond what the leaf found would leave
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
@@ -491,10 +493,22 @@ class DoorwayClear(RobotBehaviour):
         if ajar is not None and ajar.opens is not None:
             center, normal = ajar.doorway_center, ajar.wall_normal
         frame = self.robot.rgbd()
+        view = doorway_seen_through(frame, center, normal, door.width, door.height)
         if door.opens == "push" and door.hinge_point is not None:
             about = self._push_leaf_angle(frame, door, center, normal)
+            # A leaf a deg open hides about cos a of its doorway: what is found about the hinge
+            # of a doorway seen through much more than that is not the leaf (a leaf pushed to 102
+            # deg hid behind its jamb, and the casing beyond read 5 deg: seed 345, episode 28).
+            if about is not None and view.seen >= self.MIN_SEEN and \
+                    view.clear > 1.0 - math.cos(math.radians(min(about.angle_deg, 90.0))) + self.CLEAR_AGREE:
+                self.event(f"{view.clear:.0%} of the doorway seen through: what stands {about.angle_deg:.0f} deg "
+                           f"about its hinge is not the leaf")
+                about = None
             if about is not None:
-                open_ = about.angle_deg >= self.PUSH_OPEN_DEG
+                # Far open, a push leaf hides behind its jamb and reads short (88 deg for one at 110:
+                # seed 345, episode 32): with the doorway seen through, a few degrees less will do.
+                open_ = about.angle_deg >= self.PUSH_OPEN_DEG or (
+                    about.angle_deg >= self.PUSH_OPEN_SEEN_DEG and view.clear >= float(self.get_input("min_clear")))
                 self.feedback_message = (f"the leaf found {about.angle_deg:.0f} deg open about its hinge: "
                                          f"{'the door stands open' if open_ else 'not open yet'}")
                 self.event(self.feedback_message)
@@ -503,7 +517,6 @@ class DoorwayClear(RobotBehaviour):
         if turned is not None:
             self.event(f"the leaf turned {turned:.0f} deg from its wall: the door stands open")
             return Status.SUCCESS
-        view = doorway_seen_through(frame, center, normal, door.width, door.height)
         if view.seen < self.MIN_SEEN:
             self.feedback_message = f"the doorway not in view ({view.seen:.0%} of it)"
             return Status.FAILURE

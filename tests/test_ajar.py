@@ -376,3 +376,15 @@ def test_a_push_leaf_stands_open_by_its_angle_about_the_hinge(dora_world, run_no
     mujoco.mj_forward(world.model, world.data)
     result = run_node("DoorwayClear", {"door": measured.outputs["measured"]}, world=world, time_limit=1.0)
     assert result.status == expected, result.outcome["reason"]
+
+
+def test_a_grasp_that_slips_off_a_door_already_open_ends_the_opening_as_done():
+    """A door ajar is opened 5 deg further than a closed one, and a grasp may slip on the way: past
+    the door's own 90 deg by the law's estimate that is no failed opening (the regrasp failed on the
+    open door before). Here the bar's friction goes at 85 deg of a pull door left 30 deg ajar."""
+    from dora_bt.world.faults import parse_fault
+
+    out = run_mission(None, door=DoorSpec(initial_angle=30.0),
+                      faults=(parse_fault("grasp_slip:angle=85,friction=0,duration=600"),))
+    assert out["status"] == "SUCCESS" and out["door_opened"], out["reason"]
+    assert out["max_door_angle_deg"] >= 90.0

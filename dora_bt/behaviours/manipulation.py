@@ -165,13 +165,20 @@ class AdaptiveOpen(ForceSkillChain):
         target = self.get_input("target")
         # A door left ajar has the rest of the way to go (at least 10 deg: a leaf measured
         # about open still gets a pull to show that it is), and AJAR_MARGIN_DEG more: the leaf's
-        # angle as measured from afar adds its error to the law's (a pull door 56 deg ajar, read
-        # a few degrees more, ended at 89.8 deg: ajar campaign seed 335, episode 9).
+        # angle as measured from afar adds its error to the law's (a pull door 56 deg ajar ended at
+        # 89.8 deg: ajar seed 335, episode 9), and a stop at the arm's reach counts as done within
+        # ``near_done`` of the goal (a push stopped there at 84 deg is pushed by its leaf to 100
+        # now: seed 341, episode 17). A grasp that slips past the door's own goal (``open_enough``)
+        # ends the opening as done: pulled and pushed further, grasps slipped at 92 and 95 deg, and
+        # the regrasps failed on open doors (ajar seed 347, episode 13; grasp-slip campaign seed 501,
+        # episode 22).
         goal = float(self.get_input("target_angle_deg"))
+        open_enough = max(np.deg2rad(goal) - target.initial_angle, np.deg2rad(10.0))
         if target.initial_angle > 0.0:
             goal += self.AJAR_MARGIN_DEG
         target_angle = max(np.deg2rad(goal) - target.initial_angle, np.deg2rad(10.0))
-        return [skills.AdaptiveOpen(target, config=config, force_limit=self.force_limit, target_angle=target_angle)]
+        return [skills.AdaptiveOpen(target, config=config, force_limit=self.force_limit, target_angle=target_angle,
+                                    open_enough=open_enough)]
 
     def on_poll(self, skill, result) -> None:
         self.control_output = skill.last_output

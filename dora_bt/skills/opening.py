@@ -218,6 +218,17 @@ class _OpenLaw(ForceLaw):
                 kind, message = "blocked", (f"door blocked at {self._impact[1]:.0f} deg (estimated): it stopped dead "
                                             f"(|F| rose {self._impact[2]:.0f} N in 20 ms) and the force reached the "
                                             f"limit ({status.message})")
+            last = self.skill.last_output
+            open_enough = self.skill.open_enough
+            if kind == "lost_grasp" and open_enough is not None and last is not None \
+                    and last.door_angle_est >= open_enough:
+                # The door stands open already (by the law's own estimate, past ``open_enough``):
+                # the grasp that slipped off it on the way to the margin is not a failed opening.
+                self.events.append(f"{message} at {math.degrees(last.door_angle_est):.0f} deg (estimated), past "
+                                   f"{math.degrees(open_enough):.0f}: the door stands open")
+                self.reached, self.t_reached = True, t
+                self._stop(T_world_hand, None, None, t)
+                return self.T_hold, whole_body
             self._stop(T_world_hand, kind, message, t)
             return self.T_hold, whole_body
         try:
@@ -801,9 +812,11 @@ class AdaptiveOpen(LawSkill):
                  lost_width: float = 0.006, angle_margin: float = math.radians(5.0),
                  min_travel_frac: float = 0.6, stall_s: float = 3.0, clearance_stop: float = 0.03,
                  clearance_slow: float = 0.08, near_done: float = math.radians(10.0),
-                 clearance_parts: tuple[str, ...] = ("base", "shoulder", "upper_arm", "forearm")):
+                 clearance_parts: tuple[str, ...] = ("base", "shoulder", "upper_arm", "forearm"),
+                 open_enough: float | None = None):
         super().__init__()
         self.stall_s = float(stall_s)
+        self.open_enough = None if open_enough is None else float(open_enough)
         if clearance_stop > 0 and not clearance_slow > clearance_stop:
             raise InvalidSpec("AdaptiveOpen", "clearance_slow", clearance_slow, f"> clearance_stop={clearance_stop} m")
         self.clearance_stop, self.clearance_slow, self.near_done = clearance_stop, clearance_slow, near_done

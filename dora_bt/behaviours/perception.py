@@ -321,9 +321,9 @@ class DetectHandle(_FrameCollector):
     # A push door further open than this is not pushed either (open_door.xml's DoorwayClear takes
     # it for open from 89 deg)
     LEAF_MAX_DEG = 88.0
-    # A leaf found about the last attempt's hinge (_leaf_of_last): pushed up to here (short of
-    # the 90 deg that count as open), its handle's radius plus this (m) searched.
-    # From LAST_LEAF_MIN_DEG (a leaf nearer its wall is a plane the detector takes, or closed).
+    # A leaf found about the last attempt's hinge (_leaf_of_last) is pushed from LAST_LEAF_MIN_DEG
+    # (nearer its wall it is a plane the detector takes, or closed) up to LAST_LEAF_MAX_DEG (short
+    # of the 90 deg that count as open); the search reaches LAST_LEAF_BEYOND m past the handle.
     LAST_LEAF_MIN_DEG, LAST_LEAF_MAX_DEG, LAST_LEAF_BEYOND = 10.0, 88.0, 0.12
     LEAF_THICKNESS = EstimatorConfig.thickness_prior  # m: between a leaf's faces
 
@@ -404,15 +404,15 @@ class DetectHandle(_FrameCollector):
         )
         return Status.SUCCESS
 
-
     def _leaf_of_last(self) -> DoorTarget | None:
         """Where no handle is seen: a push door's leaf (``push_leaf``) found turned about the
         hinge of the attempt before (``last``), in the frames taken, as the target that pushes
         it open (``by="leaf"``); None where there is no such leaf, or it stands outside
-        ``leaf_above`` (LAST_LEAF_MIN_DEG at least) .. LAST_LEAF_MAX_DEG. From the stand-off, a leaf pushed 70-80 deg open
-        is seen nearly edge on: no plane for the detector, no handle (ajar campaign seed 323,
-        episode 11: the opening stopped at the arm's reach at 78 deg, and the leaf attempt
-        found nothing to push)."""
+        ``leaf_above`` (LAST_LEAF_MIN_DEG at least) .. LAST_LEAF_MAX_DEG. From the stand-off, a
+        leaf pushed 65-85 deg open is seen nearly edge on: no handle, and what the detector takes
+        there reads as a pull door hinged on the wrong side (ajar campaign seed 323, episode 11:
+        the opening stopped at the arm's reach at 78 deg, and the leaf attempt found nothing to
+        push)."""
         last = self.input_or_none("last")
         if last is None or last.opens != "push" or not self.get_input("push_leaf") or self.last_frame is None:
             return None
@@ -446,11 +446,14 @@ class DetectHandle(_FrameCollector):
 class DoorwayClear(RobotBehaviour):
     """Condition: SUCCESS when the door ``door`` (a DoorEstimate, measured with its handle: a
     leaf ajar is measured against the map, which gives its doorway) stands open, as the wrist
-    camera sees it now: through its doorway over ``min_clear`` of it (about 85 deg at 0.9:
-    :func:`dora_bt.perception.ajar.doorway_seen_through`; a pushed leaf swings out of the way),
-    or its leaf found turned ``open_deg`` or more from the map's wall, an edge by the doorway's
-    hinge (a pulled leaf stands on the robot's side, between the camera and the doorway).
-    FAILURE when it stands less open, or the doorway is not in view.
+    camera sees it now. A push door: its leaf found about the measured hinge PUSH_OPEN_DEG or
+    more open (:func:`dora_bt.perception.ajar.leaf_about_hinge`), or PUSH_OPEN_SEEN_DEG with
+    ``min_clear`` of the doorway seen through. Otherwise, and where the leaf's points do not show
+    it: through its doorway over ``min_clear`` of it (about 85 deg at 0.9 seen square on:
+    :func:`dora_bt.perception.ajar.doorway_seen_through`), or its leaf found turned ``open_deg``
+    or more from the map's wall, an edge by the doorway's hinge (a pulled leaf stands on the
+    robot's side, between the camera and the doorway). FAILURE when it stands less open, or the
+    doorway is not in view.
 
     A push door left ajar swings away from a hand that reaches for its lever: a grasp missed
     twice pushed two leaves open to 106 and 110 deg, and the mission failed on the door it had

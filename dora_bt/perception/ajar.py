@@ -256,10 +256,10 @@ def leaf_about_hinge(frame, hinge: np.ndarray, latch_dir: np.ndarray, open_dir: 
     the jamb) and ``radius``, at heights ``z_range`` (m); the best is refined by least squares
     to a tenth of a degree, the points taken on the face ``face_offset`` m from the hinge axis's
     plane on the side the leaf turns from (a push door's axis lies on its far face, the camera
-    sees the near one: read through the axis, a leaf 70 deg open read 66). For a leaf the detector cannot take as a plane: a push door's
-    leaf turned 70-80 deg from the doorway is seen nearly edge on, a band a few centimetres
-    wide, its points strewn along the camera's rays. None where fewer than ``min_inliers``
-    points lie on any angle's segment."""
+    sees the near one: read through the axis, a leaf 70 deg open read 66). For a leaf the
+    detector cannot take as a plane: a push door's leaf turned 70-80 deg from the doorway is
+    seen nearly edge on, a band a few centimetres wide, its points strewn along the camera's
+    rays. None where fewer than ``min_inliers`` points lie on any angle's segment."""
     h = np.asarray(hinge, dtype=float)[:2]
     lat = np.asarray(latch_dir, dtype=float)[:2]
     lat = lat / np.linalg.norm(lat)
@@ -273,7 +273,8 @@ def leaf_about_hinge(frame, hinge: np.ndarray, latch_dir: np.ndarray, open_dir: 
     p = p[(p[:, 2] > z_range[0]) & (p[:, 2] < z_range[1])]
     d = p[:, :2] - h
     r = np.hypot(d[:, 0], d[:, 1])
-    # On the opening side of the wall's line (a few cm of the wall's own face excepted), near the hinge
+    # On the opening side of the wall's line (a few cm of the wall's own face excepted), near
+    # the hinge
     ahead = d @ side
     keep = (r > 0.15) & (r < radius) & (ahead > 0.5 * tolerance)
     d, r = d[keep], r[keep]

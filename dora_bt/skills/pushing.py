@@ -66,12 +66,6 @@ from .target import Z_WORLD, DoorTarget, leaf_push_base_pose
 SETTLE_TICKS = 30  # control ticks (0.3 s) the hand rests before the wrist is tared
 CONTACT_N = 3.0  # N along the leaf's normal: the fingers touch it
 REFLEX_RISE = 15.0  # N in one control tick along the leaf's normal: an impact (a leaf's stick-slip: 8-12 N)
-# m: the set-point behind the hand after an impact. At 4 mm the hand left a leaf that its hinge's
-# friction held: it touched it again at the resumed speed, the force rose 18-20 N in a tick (the arm
-# and the contact: about 100 kN/m), the reflex fired again, and so every 0.4 s; the friction was
-# never overcome and the push failed 'door blocked' at 36-42 N (ajar campaign seeds 331 and 333,
-# episodes 36 and 28). Held where the hand is, the slow resumption loads the leaf 5-7 N a tick.
-REFLEX_BACK = 0.0
 RADIAL_GIVE = 0.003  # m/s per N along the leaf
 VIA_BACK = 0.15  # m: the approach comes in along the leaf's normal from this far in front of the pre-contact
 IMPACT_SCALE, RECOVER_S = 0.1, 2.0  # the push's speed scale after an impact, and its recovery (s)  # N along the leaf's normal: the fingers touch it
@@ -227,10 +221,15 @@ class _PushLaw(ForceLaw):
         if f_n - self._f_n_prev > REFLEX_RISE:
             self._scale = IMPACT_SCALE
             # An impact (the leaf met something, or the hand met the leaf fast): the set-point
-            # comes back to the hand at once, rather than at the regulation's pace.
-            self.p_cmd[:2] = p_hand[:2] - REFLEX_BACK * d
+            # comes back to the hand at once, rather than at the regulation's pace. To the hand,
+            # not behind it: 4 mm behind, the hand left a leaf that its hinge's friction held,
+            # touched it again 18-20 N harder in a tick (the arm and the contact: about 100 kN/m),
+            # the reflex fired again, and so every 0.4 s; the friction was never overcome and the
+            # push failed 'door blocked' at 36-42 N (ajar campaign seeds 331 and 333, episodes 36
+            # and 28). Held at the hand, the slow resumption loads the leaf 5-7 N a tick.
+            self.p_cmd[:2] = p_hand[:2]
             self.events.append(f"impact: |F_n| rose {f_n - self._f_n_prev:.0f} N in one tick at "
-                               f"{math.degrees(self.angle):.0f} deg (estimated): set-point back")
+                               f"{math.degrees(self.angle):.0f} deg (estimated): set-point back to the hand")
         self._f_n_prev = f_n
         self.p_cmd[2] = self.z
         lead = float((self.p_cmd[:2] - p_hand[:2]) @ d)

@@ -133,27 +133,23 @@ class DoorTarget:
         when the leaf is closed)."""
         if self.initial_angle == 0.0:
             return self
-        lat = self.latch_dir_world
-        # Opening turns the latch edge towards n_open: closing turns it back.
-        sign = -1.0 if float(np.cross(lat, self.n_open_world) @ Z_WORLD) > 0 else 1.0
-        R = _rotation(Z_WORLD, sign * self.initial_angle)
-        h = self.p_hinge_world
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = R, h - R @ h
-        return dataclasses.replace(self.moved(T), initial_angle=0.0)
+        return dataclasses.replace(self._opened_by(-self.initial_angle), initial_angle=0.0)
 
     def turned_open(self, angle: float) -> "DoorTarget":
         """The target with its leaf standing ``angle`` rad open (in [0, pi/2)): the closed
         target turned about the hinge axis the way that takes the handle along
         ``n_open_world``."""
-        closed = self.closed()
-        lat = closed.latch_dir_world
-        sign = 1.0 if float(np.cross(lat, closed.n_open_world) @ Z_WORLD) > 0 else -1.0
+        return dataclasses.replace(self.closed()._opened_by(angle), initial_angle=float(angle))
+
+    def _opened_by(self, angle: float) -> "DoorTarget":
+        """Every point and direction turned about the hinge axis by ``angle`` rad the way the leaf
+        opens (opening turns the latch edge towards ``n_open_world``; < 0 closes it)."""
+        sign = 1.0 if float(np.cross(self.latch_dir_world, self.n_open_world) @ Z_WORLD) > 0 else -1.0
         R = _rotation(Z_WORLD, sign * angle)
-        h = closed.p_hinge_world
+        h = self.p_hinge_world
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R, h - R @ h
-        return dataclasses.replace(closed.moved(T), initial_angle=float(angle))
+        return self.moved(T)
 
     def grasp_pose(self, yaw: float = 0.0) -> np.ndarray:
         """T_world_hand with the hand frame's origin on the grasp point (module docstring).

@@ -264,12 +264,20 @@ def target_on_leaf(handle, door, initial_angle: float) -> DoorTarget:
     n_view = np.asarray(door.normal_to_viewer, dtype=float)
     length = float(np.clip(handle.length, 0.05, 0.3))
     spindle = handle.grasp_point - handle.lever_direction * length / 2
-    contact = spindle - float((spindle - door.center) @ n_view) * n_view  # on the face
+    return _leaf_push_target(spindle, door.center, n_view, door.hinge_point, handle.lever_direction, length,
+                             initial_angle)
+
+
+def _leaf_push_target(spindle: np.ndarray, face_point: np.ndarray, n_face: np.ndarray, hinge_point: np.ndarray,
+                      lever_dir: np.ndarray, length: float, angle: float) -> DoorTarget:
+    """The push-by-the-leaf target: the lever's ``spindle`` taken onto the leaf's face the robot
+    sees (the plane through ``face_point`` with normal ``n_face``, towards the robot),
+    ``LEAF_PUSH_BELOW_HANDLE`` m below it; the leaf ``angle`` rad open."""
+    contact = spindle - float((spindle - face_point) @ n_face) * n_face
     contact[2] = max(spindle[2] - LEAF_PUSH_BELOW_HANDLE, LEAF_PUSH_MIN_HEIGHT)
-    hinge = np.array([door.hinge_point[0], door.hinge_point[1], contact[2]])
-    return DoorTarget(p_handle_world=contact, lever_dir_world=handle.lever_direction, n_open_world=-n_view,
-                      p_hinge_world=hinge, opens="push", handle_length=length, initial_angle=initial_angle,
-                      by="leaf")
+    hinge = np.array([hinge_point[0], hinge_point[1], contact[2]])
+    return DoorTarget(p_handle_world=contact, lever_dir_world=lever_dir, n_open_world=-n_face, p_hinge_world=hinge,
+                      opens="push", handle_length=length, initial_angle=angle, by="leaf")
 
 
 def ajar_plan(angle_deg: float, opens: str, push_leaf: bool, most: dict, leaf_most: float) -> tuple[str, str]:
@@ -428,19 +436,12 @@ class DetectHandle(_FrameCollector):
                        f"before: not pushed from there ({low:.0f}-{self.LAST_LEAF_MAX_DEG:.0f} deg)")
             return None
         turned = closed.turned_open(math.radians(found.angle_deg))
-        spindle = turned.spindle_world
-        n_robot = -turned.n_open_world
-        # The contact on the robot's face, at the spindle's radius (target_on_leaf): the hinge
-        # point of a push door lies on the leaf's far face.
-        face = float((spindle - turned.p_hinge_world) @ n_robot) - self.LEAF_THICKNESS
-        contact = spindle - face * n_robot
-        contact[2] = max(spindle[2] - LEAF_PUSH_BELOW_HANDLE, LEAF_PUSH_MIN_HEIGHT)
-        hinge = np.array([turned.p_hinge_world[0], turned.p_hinge_world[1], contact[2]])
         self.event(f"no handle seen: the leaf found {found.angle_deg:.0f} deg open about the hinge measured before "
                    f"({found.inliers} depth points on it): pushing it open by its leaf")
-        return DoorTarget(p_handle_world=contact, lever_dir_world=turned.lever_dir_world, n_open_world=turned.n_open_world,
-                          p_hinge_world=hinge, opens="push", handle_length=turned.handle_length,
-                          initial_angle=math.radians(found.angle_deg), by="leaf")
+        # The robot's face: a push door's hinge point lies on the leaf's far face.
+        n_robot = -turned.n_open_world
+        return _leaf_push_target(turned.spindle_world, turned.p_hinge_world + self.LEAF_THICKNESS * n_robot, n_robot,
+                                 turned.p_hinge_world, turned.lever_dir_world, turned.handle_length, turned.initial_angle)
 
 
 class DoorwayClear(RobotBehaviour):

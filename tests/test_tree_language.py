@@ -233,6 +233,14 @@ def test_check_malformed_xml(tmp_path):
     assert problem.startswith(f"{tmp_path / 't.xml'}:4:") and "malformed XML" in problem
 
 
+def test_a_problem_in_a_subtree_used_twice_is_told_once(tmp_path):
+    xml = ('<root BTCPP_format="4" main_tree_to_execute="Main">\n'
+           '<BehaviorTree ID="Main"><Sequence><SubTree ID="Sub"/><SubTree ID="Sub"/></Sequence></BehaviorTree>\n'
+           '<BehaviorTree ID="Sub"><Sequence>\n<Nope/>\n</Sequence></BehaviorTree></root>')
+    (problem,) = problems_of(xml, tmp_path)
+    assert ":4: error: unknown node <Nope>" in problem
+
+
 def test_check_unknown_node_with_a_suggestion(tmp_path):
     (problem,) = problems_of(tree_xml("<Sequence>\n  <Fallbak>\n <AlwaysSuccess/></Fallbak>\n</Sequence>"), tmp_path)
     assert ":4: error: unknown node <Fallbak> (did you mean Fallback?)" in problem

@@ -96,7 +96,9 @@ class Loader:
                 severity: str = "error", file: str = "", line: int = 0, column: int | None = None) -> None:
         if element is not None:
             file, line = element.where(attribute)
-        self.problems.append(Problem(file, line, message, severity, column))
+        found = Problem(file, line, message, severity, column)
+        if found not in self.problems:  # a subtree instantiated twice has its problems once
+            self.problems.append(found)
 
     def warning(self, element: Element, message: str, attribute: str | None = None) -> None:
         self.problem(element, message, attribute, severity="warning")

@@ -224,10 +224,8 @@ class _OpenLaw(ForceLaw):
                     and last.door_angle_est >= open_enough:
                 # The door stands open already (by the law's own estimate, past ``open_enough``):
                 # the grasp that slipped off it on the way to the margin is not a failed opening.
-                self.events.append(f"{message} at {math.degrees(last.door_angle_est):.0f} deg (estimated), past "
-                                   f"{math.degrees(open_enough):.0f}: the door stands open")
-                self.reached, self.t_reached = True, t
-                self._stop(T_world_hand, None, None, t)
+                self._done(T_world_hand, t, f"{message} at {math.degrees(last.door_angle_est):.0f} deg (estimated), "
+                                            f"past {math.degrees(open_enough):.0f}: the door stands open")
                 return self.T_hold, whole_body
             self._stop(T_world_hand, kind, message, t)
             return self.T_hold, whole_body
@@ -344,17 +342,17 @@ class _OpenLaw(ForceLaw):
         T = _EYE4.copy()
         T[:3, :3] = _rotation(Z_WORLD, out.hand_yaw_world) @ self.R0
         T[:3, 3] = self.p_cmd
-        if self.guard and room == 0.0 and out.door_angle_est >= self.skill.target_angle - self.skill.near_done:
+        near_done = out.door_angle_est >= self.skill.target_angle - self.skill.near_done
+        if self.guard and room == 0.0 and near_done:
             # Open as far as the robot takes it: held as a door that reached its goal is (the
             # pose commanded, not the hand's, which lags it by a few mm: a jump to the hand
             # loaded the grasp with 80 N while the base came to rest).
-            self.events.append(f"{self._clear_text(out)}: open as far as the robot takes it")
-            self.reached, self.t_reached = True, t
-            self._stop(T, None, None, t)
+            self._done(T, t, f"{self._clear_text(out)}: open as far as the robot takes it")
             return T, whole_body
         held_back = self._lead_since is not None and t - self._lead_since >= self.HELD_LEAD_S
-        at_reach = (self._base_stopped or self._keepout_held) and self._at_reach(T_world_hand)
-        if (self._base_stopped or self._keepout_held) and (at_reach or held_back):
+        base_held = self._base_stopped or self._keepout_held
+        at_reach = base_held and self._at_reach(T_world_hand)
+        if base_held and (at_reach or held_back):
             # The base stands (the leaf or the doorway too near it) and the arm has pushed on
             # to its reach: further on, its elbow straightens and the grasp takes the load (the
             # hand stopped dead, 76 and 101 N a sample apart, on the push door of BaseKeepout),
@@ -364,10 +362,8 @@ class _OpenLaw(ForceLaw):
             how = "the arm at its reach" if at_reach else "the hand no longer follows"
             text = (f"{how} ({self._extension:.2f} m from the shoulder) with the base stopped "
                     f"at {math.degrees(out.door_angle_est):.0f} deg (estimated)")
-            if out.door_angle_est >= self.skill.target_angle - self.skill.near_done:
-                self.events.append(f"{text}: open as far as the robot takes it")
-                self.reached, self.t_reached = True, t
-                self._stop(T, None, None, t)
+            if near_done:
+                self._done(T, t, f"{text}: open as far as the robot takes it")
                 return T, whole_body
             self._stop(T_world_hand, "reach", text, t)
             return self.T_hold, whole_body
@@ -389,9 +385,7 @@ class _OpenLaw(ForceLaw):
                 self._stop(T_world_hand, "estimate", f"door angle estimate {math.degrees(out.door_angle_est):.0f} deg "
                            f"but the hand travelled only {self.travel:.2f} m (< {need:.2f} m)", t)
                 return self.T_hold, whole_body
-            self.reached = True
-            self.t_reached = t
-            self._stop(T, None, None, t)
+            self._done(T, t)
         follows = self.skill.base == "follow" or self._following
         # After an impact (or braced for one) the base halts until the speed is back to half:
         # a push door's base, following the hand into the doorway, drove on after the leaf had
@@ -492,6 +486,13 @@ class _OpenLaw(ForceLaw):
                                f"the arm pushes on")
         self._base_stopped = room == 0.0
         return room
+
+    def _done(self, T: np.ndarray, t: float, why: str | None = None) -> None:
+        """The door opened (or as far as the robot takes it: ``why``): held at ``T``."""
+        if why is not None:
+            self.events.append(why)
+        self.reached, self.t_reached = True, t
+        self._stop(T, None, None, t)
 
     def _at_reach(self, T_world_hand: np.ndarray) -> bool:
         """Whether the hand stands ``REACH_STOP`` of the arm's reach or more from its shoulder."""

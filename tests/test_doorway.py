@@ -40,6 +40,37 @@ def test_a_pull_door_whose_closer_pulls_it_shut_is_felt_and_not_let_go():
     assert out["door_angle_deg"] > 85.0  # still held
 
 
+# open_and_pass campaign seed 71, episode 9: a 0.73 m push door, 5.5 cm beside the base in the
+# doorway. The base carried the shoulder along the held leaf and the upper arm came onto it (the
+# arm-only IK's collision rows, as mink bounds them, stopped only the arm's own approach).
+NARROW_PUSH = (
+    "--scene random --seed 693452805 --start=3.062345844893449,1.6396891905518594,1.9730299451588618 "
+    "--door width=0.7342443967148498 --door height=1.9166599076533017 --door "
+    "thickness=0.04142890953528476 --door mass=12.742759974973684 --door hinge=right --door "
+    "opens=push --door handle_height=1.061643490166097 --door handle_length=0.13189199518746733 "
+    "--door damping=24.279818318756007 --door friction=7.454797223928201 --door "
+    "closer=3.6418806204975915 --door latch=true --door release_angle=0.3807005552864754 --door "
+    "lever_stiffness=0.4405352484484542 --look "
+    "wall=0.8153618505763799,0.8143004200186306,0.7347601757361335 --look "
+    "casing=0.5639566419755501,0.4326156860820869,0.726071629227055 --look "
+    "leaf=0.29111949006141147,0.5066152006065218,0.4976667836742542 --look "
+    "handle=0.4449042167043451,0.15433958889307156,0.11969449378744915 --noise "
+    "depth_k=0.013063308530860459"
+)
+
+
+def test_the_arm_keeps_off_a_narrow_push_door_held_while_the_base_passes(capsys):
+    import json
+
+    from dora_bt import cli
+
+    cli.main(["run", str(PASS_TREE), *NARROW_PUSH.split(), "--no-record", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["passed_through"] is True and out["base_contact_ticks"] == 0
+    assert out["peak_force_n"] <= 80.0
+
+
 def test_the_default_mission_has_no_passage_figures():
     out = run_mission(door=DoorSpec(opens="push"), time_limit=1.0)
     assert "passed_through" not in out

@@ -15,6 +15,10 @@ with daqp at the control rate (100 Hz). Two modes:
   far as the hand's path needs (see :meth:`ArmIK._switch_posture`). The hand's turn
   about its own x axis, the bar between its pads, weighs ``BAR_ROLL_COST`` instead
   of the orientation cost (see :meth:`ArmIK._switch_posture`).
+
+Arm only, on request (``avoid``), the arm's links keep off the leaves and the doorways'
+frames by rows bounded per tick as a displacement (:func:`_arm_collision_rows`), not by
+mink's CollisionAvoidanceLimit bound.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import numpy as np
 import mink
 import mujoco
 from mink.constants import dof_width
+from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
 
 from .robot import (
     ARM_JOINTS,
@@ -114,6 +119,44 @@ class _ReducedQP:
         if self._speed_bounds is None or self._speed_bounds[0] != dt:
             self._speed_bounds = (dt, self.v_max * dt, -self.v_max * dt)
         return self._speed_bounds[1], self._speed_bounds[2]
+
+
+ARM_AVOID_GAIN = 0.3  # of the gap to the minimum distance a link may close per control tick
+
+
+def _arm_collision_rows(limit: mink.CollisionAvoidanceLimit, cfg: mink.Configuration) -> tuple[np.ndarray, np.ndarray]:
+    """The arm-only IK's collision rows ``G dq <= h``, ``dq`` the joints' displacement over the
+    tick: a link may close ``ARM_AVOID_GAIN`` of its gap to the minimum distance, and one
+    inside it must open it by that share. mink's own bound (``gain (d - d_min) / dt``) is a
+    rate beside a displacement: at 100 Hz it bounds nothing until the link is within a
+    hundredth of a millimetre of the minimum distance, and then it only stops the approach;
+    a leaf that closes onto a link, or a base that carries the shoulder towards the leaf,
+    then drove the link into it (the upper arm met a 0.73 m push door's leaf while the base
+    drove through: open_and_pass seed 71, episode 9)."""
+    model, data = limit.model, cfg.data
+    n = limit.max_num_contacts
+    h = np.full(n, np.inf)
+    G = np.zeros((n, model.nv))
+    fromto = limit._fromto
+    for idx, (g1, g2) in enumerate(limit.geom_id_pairs):
+        d = mujoco.mj_geomDistance(model, data, g1, g2, limit.collision_detection_distance, fromto)
+        if abs(d - limit.collision_detection_distance) < 1e-12:
+            continue
+        row = compute_contact_normal_jacobian(model, data, g1, g2, fromto, limit._normal, limit._jac1, limit._jac2)
+        h[idx] = ARM_AVOID_GAIN * (d - limit.minimum_distance_from_collisions)
+        G[idx] = (-1.0 if d >= 0 else 1.0) * row
+    return G, h
+
+
+class _ArmAvoidLimit(mink.Limit):
+    """:func:`_arm_collision_rows` as a mink limit (for :meth:`ArmIK.solve_mink`)."""
+
+    def __init__(self, limit: mink.CollisionAvoidanceLimit):
+        self.limit = limit
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float) -> mink.Constraint:
+        G, h = _arm_collision_rows(self.limit, configuration)
+        return mink.Constraint(G=G, h=h)
 
 
 class ArmIK:
@@ -247,13 +290,15 @@ class ArmIK:
         upper = np.minimum(v_upper, gain * (qp.q_max - qd))
         lower = np.maximum(v_lower, -gain * (qd - qp.q_min))
         rows, row_upper = [], []
+        n_collision = 0
         limit = self.collision_limit if whole_body else self.arm_collision_limit if avoid else None
         if limit is not None:
-            G, h = limit.compute_qp_inequalities(cfg, dt)
+            G, h = limit.compute_qp_inequalities(cfg, dt) if whole_body else _arm_collision_rows(limit, cfg)
             active = np.isfinite(h)  # the pairs out of range give no row
             if active.any():
                 rows.append(G[active][:, qp.dofs])
                 row_upper.append(h[active])
+                n_collision = int(active.sum())
         if whole_body:  # NoSidewaysTask.compute_jacobian's row, on the moving dofs only
             yaw = q[self._no_sideways._yaw_qpos]
             row = np.zeros((1, len(qp.dofs)))
@@ -269,6 +314,12 @@ class ArmIK:
             sense = np.zeros(len(bupper), dtype=np.intc)
             if whole_body:
                 sense[-1] = 5  # daqp: the no-sideways row is an equality (as qpsolvers passes one)
+            x, _, exitflag, _ = daqp.solve(H, c, A, bupper, blower, sense)
+        if exitflag <= 0 and n_collision and not whole_body:
+            # Pushed away from a link that the leaf (or the base under the arm) brought inside
+            # the minimum distance, faster than the joints' speed limits allow: no push, only
+            # no nearer (mink's own bound there).
+            bupper[len(upper):len(upper) + n_collision] = np.maximum(h[active], 0.0)
             x, _, exitflag, _ = daqp.solve(H, c, A, bupper, blower, sense)
         if exitflag <= 0:
             raise mink.NoSolutionFound("daqp")
@@ -299,7 +350,7 @@ class ArmIK:
             if self.collision_limit is not None:
                 limits.append(self.collision_limit)
         elif avoid and self.arm_collision_limit is not None:
-            limits.append(self.arm_collision_limit)
+            limits.append(_ArmAvoidLimit(self.arm_collision_limit))
         return mink.solve_ik(
             self.configuration,
             tasks,

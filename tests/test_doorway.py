@@ -71,6 +71,38 @@ def test_the_arm_keeps_off_a_narrow_push_door_held_while_the_base_passes(capsys)
     assert out["peak_force_n"] <= 80.0
 
 
+# open_and_pass campaign seed 79, episode 34: a pull door let go swings on to its stop, out of the
+# wrist camera's view. The watch's clock started at the first depth seen, so it never started, and
+# the node waited for its 90 s timeout.
+LEAF_OUT_OF_VIEW = (
+    "--scene random --seed 4050427584 "
+    "--start=2.456552300533147,-1.6654811291635632,-2.6442355262620523 --door width=1.08096654303738 "
+    "--door height=2.1763654581129606 --door thickness=0.03881898138528901 --door "
+    "mass=12.718907630337693 --door hinge=right --door opens=pull --door "
+    "handle_height=0.910519902927716 --door handle_length=0.14183912700045329 --door "
+    "damping=10.927224675238612 --door friction=1.2759949091077571 --door closer=0.3770398324711932 "
+    "--door latch=true --door release_angle=0.5908456313503907 --door "
+    "lever_stiffness=4.1700001850804105 --look "
+    "wall=0.7969069076520484,0.8750191142722048,0.7188167030405708 --look "
+    "casing=0.7682554622319657,0.43917568160878384,0.9192072618755525 --look "
+    "leaf=0.6133318612983233,0.16759618103855442,0.25186299668796164 --look "
+    "handle=0.41850199936161236,0.15828024848129396,0.5357107971256717 --noise "
+    "depth_k=0.014613238887296723"
+)
+
+
+def test_a_leaf_the_camera_does_not_see_after_letting_go_ends_the_watch_in_its_time(capsys):
+    import json
+
+    from dora_bt import cli
+
+    cli.main(["run", str(PASS_TREE), *LEAF_OUT_OF_VIEW.split(), "--no-record", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "FAILURE"
+    assert "cannot see the leaf from the hand after letting go" in out["reason"], out["reason"]
+    assert out["base_contact_ticks"] == 0
+
+
 def test_the_default_mission_has_no_passage_figures():
     out = run_mission(door=DoorSpec(opens="push"), time_limit=1.0)
     assert "passed_through" not in out

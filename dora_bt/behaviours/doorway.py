@@ -322,6 +322,7 @@ class PassThrough(RobotBehaviour):
             return self._fail(f"could not let go of the handle: {result.message}")
         self._T_watch = self.robot.hand_pose()
         self._watch: list[tuple[float, float]] = []
+        self._t_watch = self.robot.time
         self._phase = "watching"
         return Status.RUNNING
 
@@ -329,7 +330,9 @@ class PassThrough(RobotBehaviour):
         d = self._face_depth()
         if d is not None:
             self._watch.append((self.robot.time, d))
-        t0 = self._watch[0][0] if self._watch else self.robot.time
+        # From the watch's start: from the first depth seen, a face never seen (a leaf that swung
+        # off the wrist camera's view, to its stop) kept the watch going to PassThrough's timeout.
+        t0 = self._t_watch
         if self._watch and d is not None:
             moved = d - float(np.median([v for _, v in self._watch[:3]]))
             self.feedback_message = f"watching the leaf: it moved {moved * 1000:+.0f} mm"
@@ -342,6 +345,7 @@ class PassThrough(RobotBehaviour):
             return Status.RUNNING
         if len(self._watch) < 3:
             return self._fail("cannot see the leaf from the hand after letting go (no depth)")
+        moved = self._watch[-1][1] - float(np.median([v for _, v in self._watch[:3]]))
         self.event(f"the leaf stays open when let go (moved {moved * 1000:+.0f} mm in {self.WATCH_S:.1f} s): "
                    f"driving through the doorway")
         # The arm's way home swept the space in front of the base, where the leaf stands (it

@@ -59,13 +59,18 @@ NARROW_PUSH = (
 )
 
 
-def test_the_arm_keeps_off_a_narrow_push_door_held_while_the_base_passes(capsys):
+def _run_cli(capsys, args: str) -> dict:
+    """``dora-bt run trees/open_and_pass.xml ARGS --json``, as a campaign's rerun command; its outcome."""
     import json
 
     from dora_bt import cli
 
-    cli.main(["run", str(PASS_TREE), *NARROW_PUSH.split(), "--no-record", "--json"])
-    out = json.loads(capsys.readouterr().out)
+    cli.main(["run", str(PASS_TREE), *args.split(), "--no-record", "--json"])
+    return json.loads(capsys.readouterr().out)
+
+
+def test_the_arm_keeps_off_a_narrow_push_door_held_while_the_base_passes(capsys):
+    out = _run_cli(capsys, NARROW_PUSH)
     assert out["status"] == "SUCCESS", out["reason"]
     assert out["passed_through"] is True and out["base_contact_ticks"] == 0
     assert out["peak_force_n"] <= 80.0
@@ -92,12 +97,7 @@ LEAF_OUT_OF_VIEW = (
 
 
 def test_a_leaf_the_camera_does_not_see_after_letting_go_ends_the_watch_in_its_time(capsys):
-    import json
-
-    from dora_bt import cli
-
-    cli.main(["run", str(PASS_TREE), *LEAF_OUT_OF_VIEW.split(), "--no-record", "--json"])
-    out = json.loads(capsys.readouterr().out)
+    out = _run_cli(capsys, LEAF_OUT_OF_VIEW)
     assert out["status"] == "FAILURE"
     assert "cannot see the leaf from the hand after letting go" in out["reason"], out["reason"]
     assert out["base_contact_ticks"] == 0

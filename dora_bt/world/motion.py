@@ -137,12 +137,13 @@ def _arm_collision_rows(limit: mink.CollisionAvoidanceLimit, cfg: mink.Configura
     n = limit.max_num_contacts
     h = np.full(n, np.inf)
     G = np.zeros((n, model.nv))
-    fromto = limit._fromto
+    fromto, normal = np.empty(6), np.empty(3)
+    jac1, jac2 = np.empty((3, model.nv)), np.empty((3, model.nv))
     for idx, (g1, g2) in enumerate(limit.geom_id_pairs):
         d = mujoco.mj_geomDistance(model, data, g1, g2, limit.collision_detection_distance, fromto)
         if abs(d - limit.collision_detection_distance) < 1e-12:
             continue
-        row = compute_contact_normal_jacobian(model, data, g1, g2, fromto, limit._normal, limit._jac1, limit._jac2)
+        row = compute_contact_normal_jacobian(model, data, g1, g2, fromto, normal, jac1, jac2)
         h[idx] = ARM_AVOID_GAIN * (d - limit.minimum_distance_from_collisions)
         G[idx] = (-1.0 if d >= 0 else 1.0) * row
     return G, h

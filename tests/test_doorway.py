@@ -103,6 +103,32 @@ def test_a_leaf_the_camera_does_not_see_after_letting_go_ends_the_watch_in_its_t
     assert out["base_contact_ticks"] == 0
 
 
+# open_and_pass campaign seed 79, episode 32: a pull door whose hinge's friction (7.3 N m) holds
+# it against its closer (6.8 N m at 90 deg), read as pulling the lever 3 N towards closing, and held
+# open. Near the wrist's bias, with the base outside the leaf's swing, it is now let go and watched.
+FRICTION_HELD = (
+    "--scene random --seed 1792516741 "
+    "--start=3.2889672170619626,-0.38799935297693855,0.1794648253887523 --door "
+    "width=1.1419940915610662 --door height=1.9448592632888255 --door thickness=0.04163051135038433 "
+    "--door mass=56.268311290721336 --door hinge=right --door opens=pull --door "
+    "handle_height=0.8654428067078934 --door handle_length=0.10102675339517933 --door "
+    "damping=39.77802780184525 --door friction=7.284709054345181 --door closer=4.3246532145726135 "
+    "--door latch=true --door release_angle=0.6761295688667632 --door "
+    "lever_stiffness=4.42143425872387 --look "
+    "wall=0.869813136688107,0.7627969954236293,0.7062659660046474 --look "
+    "casing=0.63248023502006,0.5297059556239903,0.3564153127080056 --look "
+    "leaf=0.22801333413081942,0.45395203396389117,0.7336096993264487 --look "
+    "handle=0.4469967682291195,0.7301089301137872,0.11219263678687524 --noise "
+    "depth_k=0.007460033294318659"
+)
+
+
+def test_a_leaf_that_pulls_the_lever_little_is_let_go_and_watched_from_outside_its_swing(capsys):
+    out = _run_cli(capsys, FRICTION_HELD)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["passed_through"] is True and out["base_contact_ticks"] == 0
+
+
 def test_the_default_mission_has_no_passage_figures():
     out = run_mission(door=DoorSpec(opens="push"), time_limit=1.0)
     assert "passed_through" not in out

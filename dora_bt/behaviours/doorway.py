@@ -23,7 +23,9 @@ thick) and the latch jamb, heading along ``u``.
   way (a leaf that closes by itself keeps pulling; one the hinge's friction holds has to be
   pushed). Over ``FEEL_N`` the leaf has a closer that would swing it shut across the base's
   way once let go: FAILURE, naming it, with the door held open (holding a pull door from its
-  doorway face while the base passes is not implemented). Otherwise the hand lets go, backs
+  doorway face while the base passes is not implemented); up to ``FEEL_WATCH_N``, near what
+  the wrist's bias reads, it is let go all the same when the base stands outside the leaf's
+  swing (a leaf that then closes closes clear of the base). Otherwise the hand lets go, backs
   ``WATCH_BACKOFF`` m off the face and watches it with the wrist camera for ``WATCH_S`` s (the
   median depth of a patch at the image's centre, along the hand's approach axis): a face that
   moves ``WATCH_MOVED`` m away is a leaf swinging shut (FAILURE, naming it). A leaf that stays
@@ -162,6 +164,7 @@ class PassThrough(RobotBehaviour):
     FEEL_S = 1.0  # s the held lever is felt for before letting go of a pull door
     FEEL_EASE = 0.015  # m the hand eases the leaf towards closing meanwhile
     FEEL_N = 3.0  # N towards closing above which the leaf is taken to swing shut when let go (F/T bias <= 2 N)
+    FEEL_WATCH_N = 4.5  # N: up to this, with the base outside the leaf's swing, let go and watch all the same
     WATCH_BACKOFF = 0.3  # m the hand backs off a pulled leaf's face: the depth camera's range starts at 0.2 m
     WATCH_PATCH_PX = 30  # half-size (px) of the image patch the leaf's face is watched in
     WATCH_S = 1.5  # s the leaf is watched after letting go
@@ -301,7 +304,8 @@ class PassThrough(RobotBehaviour):
             return Status.RUNNING
         self._feel = [f for f in self._feel if not math.isnan(f)] or [math.inf]
         pull = float(np.mean(self._feel))
-        if pull > self.FEEL_N:
+        marginal = pull <= self.FEEL_WATCH_N and self._base_outside_swing()
+        if pull > self.FEEL_N and not marginal:
             self.robot.command_hand(self._T_feel)  # back to where the opening left it
             return self._fail(f"the leaf pulls the hand {pull:.0f} N towards closing (a closer): passing a pull "
                               f"door that swings shut needs it held from its doorway face, which is not "
@@ -309,9 +313,27 @@ class PassThrough(RobotBehaviour):
         self._release = skills.Release(backoff=self.WATCH_BACKOFF)
         self._release.start(self.robot)
         self._phase = "releasing"
-        self.event(f"pull door: the leaf pulls the hand {pull:+.1f} N towards closing; letting go of the handle, "
+        why = (" (near what the wrist's bias reads: a weak closer or the hinge's friction; the base stands "
+               "outside the leaf's swing)" if pull > self.FEEL_N else "")
+        self.event(f"pull door: the leaf pulls the hand {pull:+.1f} N towards closing{why}; letting go of the handle, "
                    f"to watch whether it stays open")
         return Status.RUNNING
+
+    def _base_outside_swing(self) -> bool:
+        """Whether the base's footprint, from odometry, lies outside the leaf's swing (the disc
+        of the door's width about the hinge) by ``HOME_MARGIN``: a leaf let go that closes then
+        closes clear of the base."""
+        odom = self.robot.odometry()
+        c, s = math.cos(odom.yaw), math.sin(odom.yaw)
+        ahead, left = np.array([c, s]), np.array([-s, c])
+        corners = [odom.xy + ahead * a * self.base_length / 2 + left * b * self.base_width / 2
+                   for a in (-1, 1) for b in (-1, 1)]
+        # the nearest point of the footprint to the hinge: a corner, or the foot on an edge
+        nearest = min(float(np.linalg.norm(p - self.hinge)) for p in corners)
+        for p, q in ((corners[0], corners[1]), (corners[1], corners[3]), (corners[3], corners[2]), (corners[2], corners[0])):
+            t = float(np.clip((self.hinge - p) @ (q - p) / max(float((q - p) @ (q - p)), 1e-9), 0.0, 1.0))
+            nearest = min(nearest, float(np.linalg.norm(p + t * (q - p) - self.hinge)))
+        return nearest > self.width + self.HOME_MARGIN
 
     def _update_releasing(self) -> Status:
         result = self._release.poll(self.robot)

@@ -325,14 +325,10 @@ class PassThrough(RobotBehaviour):
         closes clear of the base."""
         odom = self.robot.odometry()
         c, s = math.cos(odom.yaw), math.sin(odom.yaw)
-        ahead, left = np.array([c, s]), np.array([-s, c])
-        corners = [odom.xy + ahead * a * self.base_length / 2 + left * b * self.base_width / 2
-                   for a in (-1, 1) for b in (-1, 1)]
-        # the nearest point of the footprint to the hinge: a corner, or the foot on an edge
-        nearest = min(float(np.linalg.norm(p - self.hinge)) for p in corners)
-        for p, q in ((corners[0], corners[1]), (corners[1], corners[3]), (corners[3], corners[2]), (corners[2], corners[0])):
-            t = float(np.clip((self.hinge - p) @ (q - p) / max(float((q - p) @ (q - p)), 1e-9), 0.0, 1.0))
-            nearest = min(nearest, float(np.linalg.norm(p + t * (q - p) - self.hinge)))
+        rel = self.hinge - odom.xy
+        local = np.abs([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])  # the hinge in the base's frame
+        # the hinge's distance to the footprint (0 inside it)
+        nearest = float(np.linalg.norm(np.maximum(local - [self.base_length / 2, self.base_width / 2], 0.0)))
         return nearest > self.width + self.HOME_MARGIN
 
     def _update_releasing(self) -> Status:

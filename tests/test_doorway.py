@@ -59,18 +59,23 @@ NARROW_PUSH = (
 )
 
 
-def _run_cli(capsys, args: str) -> dict:
-    """``dora-bt run trees/open_and_pass.xml ARGS --json``, as a campaign's rerun command; its outcome."""
+def _run_cli(capsys, args: str, tree=PASS_TREE) -> dict:
+    """``dora-bt run TREE ARGS --json``, as a campaign's rerun command; its outcome."""
     import json
 
     from dora_bt import cli
 
-    cli.main(["run", str(PASS_TREE), *args.split(), "--no-record", "--json"])
+    cli.main(["run", str(tree), *args.split(), "--no-record", "--json"])
     return json.loads(capsys.readouterr().out)
 
 
-def test_the_arm_keeps_off_a_narrow_push_door_held_while_the_base_passes(capsys):
-    out = _run_cli(capsys, NARROW_PUSH)
+def test_the_arm_keeps_off_a_narrow_push_door_held_while_the_base_passes(capsys, tmp_path):
+    # Its hinge's friction holds this leaf open when let go: PassThrough's hold="true" holds it.
+    held = tmp_path / "open_and_pass_held.xml"
+    text = PASS_TREE.read_text()
+    assert '<PassThrough name="PassThrough"' in text
+    held.write_text(text.replace('<PassThrough name="PassThrough"', '<PassThrough name="PassThrough" hold="true"'))
+    out = _run_cli(capsys, NARROW_PUSH, tree=held)
     assert out["status"] == "SUCCESS", out["reason"]
     assert out["passed_through"] is True and out["base_contact_ticks"] == 0
     assert out["peak_force_n"] <= 80.0
@@ -153,3 +158,75 @@ def test_the_hold_gives_way_along_the_leaf_but_not_across_it():
     for _ in range(5000):
         goal, _ = hold.update(0.0, T, _wrench([25.0, 25.0, 0.0]), 0.01)
     assert np.linalg.norm(goal[:3, 3]) == pytest.approx(hold.max_give)
+
+
+# open_and_pass campaign seed 85, episode 26: a 0.72 m push door that its hinge's friction (5.5 N m)
+# holds against its closer (3.4 N m at 95 deg). Held, the arm fell 5 cm off the handle as the base
+# passed it; let go, with the arm folded, the base passes with 6 cm on either side.
+NARROW_FRICTION_HELD_PUSH = (
+    "--scene random --seed 1168549335 --start=3.2263388499983945,-0.7233149832720573,2.4038959002343967 "
+    "--door width=0.7161322378249142 --door height=2.2637928508397427 --door thickness=0.05877234874345749 "
+    "--door mass=19.35109562469335 --door hinge=right --door opens=push --door handle_height=1.0761428920043368 "
+    "--door handle_length=0.13775350203207284 --door damping=48.049143794161644 --door friction=5.509102756358752 "
+    "--door closer=2.053134517290374 --door latch=true --door release_angle=0.23786836054370802 "
+    "--door lever_stiffness=1.5710793723329552 --look wall=0.8301498639659034,0.7774921957919139,0.7861991039267222 "
+    "--look casing=0.805973903339803,0.4854815410751787,0.32692002517580887 "
+    "--look leaf=0.39502948168178786,0.6274016375090319,0.6302570209174136 "
+    "--look handle=0.12370796356760944,0.5155616990329931,0.24512811287445124 --noise depth_k=0.013886024100402412"
+)
+
+
+def test_a_narrow_push_door_that_stays_open_is_let_go_and_passed_with_the_arm_folded(capsys):
+    out = _run_cli(capsys, NARROW_FRICTION_HELD_PUSH)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["passed_through"] is True and out["base_contact_ticks"] == 0
+    assert out["door_angle_deg"] > 85.0  # it stayed where the robot let it go
+
+
+# open_and_pass campaign seed 83, episode 5: a 1.05 m push door whose closer (8.7 N m at 95 deg)
+# beats its hinge's friction (7.3 N m) by little: the lever read +1.9 N, and the leaf swung shut
+# when let go. The hand goes back, pushes it open again, takes the lever and holds it.
+SWINGS_SHUT_PUSH = (
+    "--scene random --seed 697412311 --start=2.0989540683638115,1.1676460353140512,1.981067453951817 "
+    "--door width=1.049213913522937 --door height=1.9953370454602954 --door thickness=0.04230536842557869 "
+    "--door mass=5.601798367871329 --door hinge=right --door opens=push --door handle_height=1.161447090086318 "
+    "--door handle_length=0.13306903038527376 --door damping=22.020781671913902 --door friction=7.274316246354548 "
+    "--door closer=5.259798678925915 --door latch=true --door release_angle=0.6301044904847998 "
+    "--door lever_stiffness=2.479051923219971 --look wall=0.7494758955538101,0.7031652833653737,0.7891213314405541 "
+    "--look casing=0.958525639105805,0.5289339619306237,0.8921139011600583 "
+    "--look leaf=0.5937427675240862,0.653482485563373,0.3495135978835323 "
+    "--look handle=0.1868408250843056,0.746566058614316,0.5012005357219779 --noise depth_k=0.012512522429078795"
+)
+
+
+def test_a_push_door_that_swings_shut_when_let_go_is_taken_again_and_held(capsys):
+    out = _run_cli(capsys, SWINGS_SHUT_PUSH)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["passed_through"] is True and out["base_contact_ticks"] == 0
+    assert out["peak_force_n"] <= 80.0
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.4, 0.65])
+def test_the_lever_rest_pose_turns_the_hand_about_the_spindle_until_the_bar_is_level(angle):
+    """A push door open 95 deg, the hand on its lever pressed ``angle`` rad (as Unlatch turns
+    it: about the spindle axis, the gripper rolling with the bar)."""
+    from dora_bt.behaviours.doorway import PassThrough
+    from dora_bt.skills.target import DoorTarget, _rotation
+
+    closed = DoorTarget(p_handle_world=[0.8, 0.0, 1.0], lever_dir_world=[-1.0, 0.0, 0.0], n_open_world=[0.0, 1.0, 0.0],
+                        p_hinge_world=[0.0, 0.0, 1.0], opens="push", handle_length=0.14)
+    target = closed._opened_by(np.deg2rad(95.0))
+    axis = np.cross([0.0, 0.0, 1.0], target.lever_dir_world)  # Unlatch's spindle axis (the leaf normal)
+    spindle = target.spindle_world
+    R = _rotation(axis / np.linalg.norm(axis), angle)
+    rest = target.grasp_pose(yaw=np.deg2rad(30.0))
+    pressed = np.eye(4)
+    pressed[:3, :3] = R @ rest[:3, :3]
+    pressed[:3, 3] = spindle + R @ (rest[:3, 3] - spindle)
+    if angle:
+        assert pressed[2, 3] < rest[2, 3] - 0.02  # free end down
+    node = PassThrough.__new__(PassThrough)
+    node.hinge, node.handle_length = np.array([0.0, 0.0]), 0.14
+    got = node._lever_rest_pose(pressed)
+    np.testing.assert_allclose(got[:3, 3], rest[:3, 3], atol=1e-9)
+    np.testing.assert_allclose(got[:3, :3], rest[:3, :3], atol=1e-9)

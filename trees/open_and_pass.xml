@@ -1,8 +1,10 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- dora-bt: find a door, drive to it, grasp the lever, unlatch and open it, then drive
-     through the doorway (PassThrough: a push door is held open by the arm until the base
-     is out of the leaf's swing; a pull door is felt through its lever, let go and watched,
-     and passed if it stays open; one whose closer pulls it shut fails, held open).
+     through the doorway (PassThrough: the leaf is felt through its lever; a push door
+     whose closer pulls it shut is held open by the arm until the base is out of the leaf's
+     swing, one that stays open when let go is passed with nothing held; a pull door is let
+     go and watched, and passed if it stays open; one whose closer pulls it shut fails,
+     held open).
      BehaviorTree.CPP v4: BehaviorTree.CPP's own nodes (Timeout, Sequence, Fallback,
      RetryUntilSuccessful, Inverter, SubTree) and dora-bt's; attributes are ports, literals
      or {keys} of the blackboard. Timeout counts the robot's (simulated) time.

@@ -11,12 +11,25 @@ the line through the middle of the gap between the open leaf (at the hinge, ``TH
 thick) and the latch jamb, heading along ``u``.
 
 * Push door: the leaf stands on the far side, the robot in the doorway behind it (the
-  opening's base servo drove it there). The arm keeps the hand on the handle
-  (:class:`HoldDoor`: it gives way to the force along the leaf, not across it, and the
-  arm-only IK keeps the arm's links off the leaf) while the base drives through, so a
-  closer cannot swing the leaf onto the base. The hand lets go once the whole base is out
-  of the leaf's swing (the disc of the door's width about the hinge, plus ``margin``);
-  the leaf may then close behind the robot.
+  opening's base servo drove it there), the hand on the lever of the leaf's doorway face.
+  The hand first feels the leaf as a pull door's (below). Over ``FEEL_N`` (or with ``hold``)
+  the arm keeps the hand on the handle (:class:`HoldDoor`: it gives way to the force along
+  the leaf, not across it, and the arm-only IK keeps the arm's links off the leaf) while
+  the base drives through, so a closer cannot swing the leaf onto the base. The hold first
+  turns the leaf to ``WIDE_DEG`` by its lever, the base still (at the opening's 96 deg, 8 of
+  47 random push doors failed the hold as the base passed the hand; at 104 deg, 2 did, one
+  of them held at 96 deg). The hand lets go once the whole base is out of the leaf's swing (the disc of the
+  door's width about the hinge, plus ``margin``); the leaf may then close behind the
+  robot. Otherwise the hand
+  turns the lever back up to its rest (about the spindle, until the bar is level: opened
+  round a pressed lever, the fingers had nothing to close on again), lets go, backs off and
+  watches the leaf as a pull door's. A leaf that swings shut comes towards the hand, which
+  stands between it and the base: the hand goes back to where it held the lever, pushing
+  the leaf back open, takes the lever again and holds the door as above. A leaf that stays
+  is passed with nothing held: the arm folds over the base where it stands (the base is out
+  of the far side's swing) and the base drives from there along the gap's line. (The
+  feel alone does not tell them apart: the F/T bias reaches 2 N; on 47 random push doors,
+  leaves that stayed when let go read -6.5 to +2.7 N, and one that swung shut +1.9 N.)
 * Pull door: the leaf stands on the robot's side, the hand on the lever of its outer face
   (the face turned away from the doorway). The hand first feels the leaf: it eases it
   ``FEEL_EASE`` m towards closing over ``FEEL_S`` s and averages the wrist force along that
@@ -55,6 +68,7 @@ from ..navigation import PathFollower
 from ..perception import DoorEstimate
 from .. import skills
 from ..skills.skill import GRIPPER_OPEN
+from ..skills.target import _rotation
 from .base import RobotBehaviour, Status, parameter
 
 
@@ -114,6 +128,31 @@ class HoldDoor:
         # the tree's 20 Hz an arm link that met the leaf took |F| 13 N past an 80 N limit.
         self.robot, self.force_limit = robot, float(force_limit)
         self.tripped: float | None = None  # |F| (N) when the limit tripped
+        self._sweep: tuple[np.ndarray, float] | None = None  # (point on the hinge axis, rate rad/s signed)
+        self.sweep_left = 0.0  # rad still to turn
+        self.sweep_force = 40.0  # N: the turn stops at this hand force
+        self.sweep_stopped: float | None = None  # |F| (N) when it stopped the turn
+
+    def turn(self, hinge_point: np.ndarray, angle: float, rate: float) -> None:
+        """Turn the hold about the vertical through ``hinge_point`` by ``angle`` rad (signed,
+        about +z) at ``rate`` rad/s: the leaf turned by its lever, the give along it taking
+        up the hinge estimate's error. The turn stops where the hand force reaches
+        ``sweep_force`` (the leaf's stop, a wall behind it). A MoveHand along the chord
+        instead loaded the hinge radially: up to 174 N."""
+        self._sweep = (np.asarray(hinge_point, dtype=float).copy(), math.copysign(abs(rate), angle))
+        self.sweep_left = abs(float(angle))
+
+    def _turn_step(self, dt: float) -> None:
+        point, rate = self._sweep
+        step = math.copysign(min(abs(rate) * dt, self.sweep_left), rate)
+        self.sweep_left -= abs(step)
+        c, s = math.cos(step), math.sin(step)
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        self.T[:3, :3] = R @ self.T[:3, :3]
+        self.T[:3, 3] = point + R @ (self.T[:3, 3] - point)
+        self.p0 = point + R @ (self.p0 - point)
+        if self.across is not None:
+            self.across = R @ self.across
 
     def update(self, t: float, T_world_hand: np.ndarray, wrench, dt: float):
         f = np.asarray(wrench.force_world, dtype=float)
@@ -132,6 +171,12 @@ class HoldDoor:
             if self.robot is not None:
                 self.robot.command_gripper(GRIPPER_OPEN)
             return self.T, False
+        if self.sweep_left > 0.0:
+            if f_norm > self.sweep_force:
+                self.sweep_left = 0.0  # the leaf resists (its stop, a wall): held where it is
+                self.sweep_stopped = f_norm
+            else:
+                self._turn_step(dt)
         # Give way along the leaf (radially) and vertically, not across it: across, the
         # force is the closer's, and giving way to it would let the door close.
         f = self.force if self.across is None else self.force - (self.force @ self.across) * self.across
@@ -155,6 +200,8 @@ class PassThrough(RobotBehaviour):
         "speed": parameter(float, 0.1, "base speed through the doorway (m/s)"),
         "force_limit": parameter(float, 80.0, "let go and fail above this hand force while holding the door (N)"),
         "max_hand_error": parameter(float, 0.05, "fail when the hand is this far from its hold (m)"),
+        "hold": parameter(bool, False, "push door: hold the leaf open while the base passes even when it stays "
+                                       "open by itself (else one that stays is let go and passed with nothing held)"),
         "timeout": parameter(float, 90.0, "give up after this long (s of robot time; a pull door let go takes some 40-50 s)"),
     }
     OUTPUT_PORTS: dict = {}
@@ -165,6 +212,10 @@ class PassThrough(RobotBehaviour):
     FEEL_EASE = 0.015  # m the hand eases the leaf towards closing meanwhile
     FEEL_N = 3.0  # N towards closing above which the leaf is taken to swing shut when let go (F/T bias <= 2 N)
     FEEL_WATCH_N = 4.5  # N: up to this, with the base outside the leaf's swing, let go and watch all the same
+    WIDE_DEG = 104.0  # deg: a push leaf held while the base passes is first turned this wide
+    WIDEN_RATE = 8.0  # deg/s it is turned at
+    UNPRESS_S = 3.0  # s the hand is given to turn a push door's lever back up before letting go
+    RETAKE_S = 4.0  # s the hand is given to get back to a push door's lever that swings shut
     WATCH_BACKOFF = 0.3  # m the hand backs off a pulled leaf's face: the depth camera's range starts at 0.2 m
     WATCH_PATCH_PX = 30  # half-size (px) of the image patch the leaf's face is watched in
     WATCH_S = 1.5  # s the leaf is watched after letting go
@@ -224,6 +275,7 @@ class PassThrough(RobotBehaviour):
         self.speed, self.force_limit = float(self.get_input("speed")), float(self.get_input("force_limit"))
         self.max_hand_error = float(self.get_input("max_hand_error"))
         self.timeout = float(self.get_input("timeout"))
+        self.hold = bool(self.get_input("hold"))
         self._t0 = self.robot.time
         self._error = ""
         self.peak_force_n = 0.0
@@ -232,29 +284,73 @@ class PassThrough(RobotBehaviour):
             self._phase, self._error = "failed", "no target on the blackboard"
             return
         self._frame(target, self.input_or_none("door"))
+        self.handle_length = float(target.handle_length)
+        self._handle_closed = np.asarray(target.closed().p_handle_world, dtype=float)
         self._heading = math.atan2(self.u[1], self.u[0])
         odom = self.robot.odometry()
         if self.lateral_room < 0.0:
             self._phase, self._error = "failed", (f"doorway too narrow: {self.width:.2f} m leaves "
                                                   f"{self.lateral_room * 100:.0f} cm beside the base")
             return
-        if self.push:
-            self._hold = HoldDoor(self.robot.hand_pose_commanded(), robot=self.robot, force_limit=self.force_limit)
-            # The leaf at about 90 deg: along u, its normal along lat.
-            self._hold.across = np.array([self.lat[0], self.lat[1], 0.0])
-            self.robot.run_hand_controller(self._hold)
-            s_goal = self._goal_s()
-            self._follower = PathFollower(self._line_path(max(self._s(odom.xy), -0.5), s_goal), goal_yaw=self._heading,
-                                          v_max=self.speed, omega_max=0.4, pos_tol=0.03, yaw_tol=np.deg2rad(5.0))
-            self._phase = "holding"
-            self.event(f"push door: holding it open while the base drives {s_goal - self._s(odom.xy):.2f} m "
-                       f"through the doorway, out of the leaf's swing")
-        else:
-            # The leaf stands on the robot's side; the hand holds the lever on its outer face.
-            # First feel whether the leaf pulls the hand towards closing (a closer).
-            self._feel = []
-            self._phase = "feeling"
-            self._t_phase = self.robot.time
+        # First feel whether the leaf pulls the hand towards closing (a closer). A pull door's
+        # leaf stands on the robot's side, the hand on the lever of its outer face; a push
+        # door's on the far side, the hand on the lever of its doorway face.
+        self._feel = []
+        self._phase = "feeling"
+        self._t_phase = self.robot.time
+
+    def _bearing(self, p: np.ndarray) -> float:
+        """How ``p`` bears from the hinge (rad): from the closed leaf's direction towards the
+        side it opens to."""
+        d = np.asarray(p, dtype=float)[:2] - self.hinge
+        return math.atan2(float(d @ self.n_open), float(d @ self.lat))
+
+    def _leaf_angle(self, p: np.ndarray) -> float:
+        """The leaf's angle (rad; 0 closed) with the hand at ``p`` on the lever's bar: its
+        bearing, less the closed bar's (the bar stands off the leaf's face)."""
+        return self._bearing(p) - self._bearing(self._handle_closed)
+
+    def _start_widening(self) -> None:
+        """Push door: hold it, the hold first turning the leaf to ``WIDE_DEG`` by its lever
+        (the hand along the arc about the hinge at ``WIDEN_RATE``; the base waits). At 96 deg,
+        8 of 47 random push doors (open_and_pass seeds 83 and 85) failed the hold as the base
+        passed the hand (the arm 5 cm off it, or the force limit); at 104 deg, 2 did (one of
+        them held at 96 deg, the other not). The hand
+        holds more to the hinge's side of the base's way, and the leaf stands clear of it."""
+        T = self.robot.hand_pose_commanded()
+        turn = math.radians(self.WIDE_DEG) - self._leaf_angle(T[:3, 3])
+        self._start_holding(self.robot.odometry())
+        if turn > 0.0:
+            # The sense about the vertical that takes the hand away from the closed leaf.
+            d, t_open = T[:2, 3] - self.hinge, -self._closing_direction()
+            sense = 1.0 if d[0] * t_open[1] - d[1] * t_open[0] > 0 else -1.0
+            self._hold.turn(np.array([*self.hinge, T[2, 3]]), sense * turn, math.radians(self.WIDEN_RATE))
+            self.event(f"push door: turning the leaf {math.degrees(turn):.0f} deg wider by its lever, "
+                       f"from {math.degrees(self._leaf_angle(T[:3, 3])):.0f} to {self.WIDE_DEG:.0f} deg, "
+                       f"before the base drives")
+
+    def _update_restoring(self) -> Status:
+        off = float(np.linalg.norm(self.robot.hand_pose_commanded()[:3, 3] - self._T_feel[:3, 3]))
+        if off > 0.002 and self.robot.time - self._t_phase < self.FEEL_S:
+            self.feedback_message = "back to where the opening left the hand"
+            return Status.RUNNING
+        self._start_widening()
+        return Status.RUNNING
+
+    def _start_holding(self, odom) -> None:
+        """Push door: hold the leaf open with the arm, the hand where it is commanded, while
+        the base drives through."""
+        self._hold = HoldDoor(self.robot.hand_pose_commanded(), robot=self.robot, force_limit=self.force_limit)
+        # The leaf's normal: across the hand's bearing from the hinge.
+        t_close = self._closing_direction()
+        self._hold.across = np.array([t_close[0], t_close[1], 0.0])
+        self.robot.run_hand_controller(self._hold)
+        s_goal = self._goal_s()
+        self._follower = PathFollower(self._line_path(max(self._s(odom.xy), -0.5), s_goal), goal_yaw=self._heading,
+                                      v_max=self.speed, omega_max=0.4, pos_tol=0.03, yaw_tol=np.deg2rad(5.0))
+        self._phase = "holding"
+        self.event(f"push door: holding it open while the base drives {s_goal - self._s(odom.xy):.2f} m "
+                   f"through the doorway, out of the leaf's swing")
 
 
     # -- pull door -----------------------------------------------------------------
@@ -304,6 +400,32 @@ class PassThrough(RobotBehaviour):
             return Status.RUNNING
         self._feel = [f for f in self._feel if not math.isnan(f)] or [math.inf]
         pull = float(np.mean(self._feel))
+        if self.push and (pull > self.FEEL_N or self.hold):
+            self.event(f"push door: the leaf pulls the hand {pull:+.1f} N towards closing"
+                       f"{' (a closer)' if pull > self.FEEL_N else ''}")
+            if pull > self.FEEL_N:
+                # A closer keeps the leaf on the hand: held where the feel eased it (held from
+                # where the opening left it, the push back took the peak force from 47 to 62 N),
+                # after turning it wider (below).
+                self._start_widening()
+                return Status.RUNNING
+            # One the hinge's friction holds stays eased: the hand takes it back first, at the
+            # set-point's own pace (the feel eased a 0.73 m leaf 1.2 deg shut, and held there
+            # the arm met it as the base passed; a hold jumping back 1.5 cm took 150 N).
+            self.robot.command_hand(self._T_feel)
+            self._phase, self._t_phase = "restoring", self.robot.time
+            return Status.RUNNING
+        if self.push:
+            # Turn the lever back up to its rest first (let go pressed, it sprang out of the
+            # open fingers, and they closed on nothing when the leaf swung back), then let
+            # go of it there and watch the leaf.
+            self._T_rest = self._lever_rest_pose(self._T_feel)
+            self._move = skills.MoveHand(self._T_rest, tol_m=0.01, tol_rad=0.05, settle_s=0.1, timeout=self.UNPRESS_S)
+            self._move.start(self.robot)
+            self._phase = "unpressing"
+            self.event(f"push door: the leaf pulls the hand {pull:+.1f} N towards closing; turning the lever back up "
+                       f"and letting go of it, to watch whether the leaf stays open")
+            return Status.RUNNING
         marginal = pull <= self.FEEL_WATCH_N and self._base_outside_swing()
         if pull > self.FEEL_N and not marginal:
             self.robot.command_hand(self._T_feel)  # back to where the opening left it
@@ -315,8 +437,61 @@ class PassThrough(RobotBehaviour):
         self._phase = "releasing"
         why = (" (near what the wrist's bias reads: a weak closer or the hinge's friction; the base stands "
                "outside the leaf's swing)" if pull > self.FEEL_N else "")
-        self.event(f"pull door: the leaf pulls the hand {pull:+.1f} N towards closing{why}; letting go of the handle, "
-                   f"to watch whether it stays open")
+        self.event(f"{'push' if self.push else 'pull'} door: the leaf pulls the hand {pull:+.1f} N towards "
+                   f"closing{why}; letting go of the handle, to watch whether it stays open")
+        return Status.RUNNING
+
+    def _lever_rest_pose(self, T_hand: np.ndarray) -> np.ndarray:
+        """The hand pose (4x4) on the lever at its rest, from ``T_hand`` on the lever pressed:
+        turned about the spindle axis (the leaf's normal, horizontal, across the hand's
+        bearing from the hinge) until the bar is level. The spindle lies ``handle_length / 2``
+        along the bar, away from the hinge (the lever points towards it)."""
+        p = T_hand[:3, 3]
+        radial = np.array([*_unit(p[:2] - self.hinge), 0.0])
+        n = np.array([-radial[1], radial[0], 0.0])
+        bar = T_hand[:3, 0] - (T_hand[:3, 0] @ n) * n
+        bar /= np.linalg.norm(bar)
+        if bar @ radial < 0:
+            bar = -bar
+        spindle = p + bar * self.handle_length / 2
+        # About n, the bar's outward direction turns from radial towards -z: undo its tilt.
+        R = _rotation(n, math.atan2(float(bar[2]), float(bar @ radial)))
+        T = np.eye(4)
+        T[:3, :3] = R @ T_hand[:3, :3]
+        T[:3, 3] = spindle + R @ (p - spindle)
+        return T
+
+    def _update_unpressing(self) -> Status:
+        result = self._move.poll(self.robot)
+        if result.status == skills.RUNNING:
+            self.feedback_message = "turning the lever back up"
+            return Status.RUNNING
+        self._release = skills.Release(backoff=self.WATCH_BACKOFF)
+        self._release.start(self.robot)
+        self._phase = "releasing"
+        return Status.RUNNING
+
+    def _update_retaking(self) -> Status:
+        result = self._move.poll(self.robot)
+        if result.status == skills.RUNNING:
+            self.feedback_message = "back to the lever, the leaf swinging shut"
+            return Status.RUNNING
+        if result.status == skills.FAILURE:
+            return self._fail(f"the leaf swings shut when let go, and the hand did not get back to the lever: "
+                              f"{result.message}")
+        self._grasp = skills.Grasp()
+        self._grasp.start(self.robot)
+        self._phase = "regrasping"
+        return Status.RUNNING
+
+    def _update_regrasping(self) -> Status:
+        result = self._grasp.poll(self.robot)
+        if result.status == skills.RUNNING:
+            self.feedback_message = "taking the lever again"
+            return Status.RUNNING
+        if result.status == skills.FAILURE:
+            return self._fail(f"the leaf swings shut when let go, and the lever was not taken again: {result.message}")
+        self._start_widening()
         return Status.RUNNING
 
     def _base_outside_swing(self) -> bool:
@@ -351,10 +526,24 @@ class PassThrough(RobotBehaviour):
         # From the watch's start: from the first depth seen, a face never seen (a leaf that swung
         # off the wrist camera's view, to its stop) kept the watch going to PassThrough's timeout.
         t0 = self._t_watch
+        # Closing, a pull door's outer face moves away from the hand, a push door's doorway
+        # face towards it.
+        closing = -1.0 if self.push else 1.0
         if self._watch and d is not None:
             moved = d - float(np.median([v for _, v in self._watch[:3]]))
             self.feedback_message = f"watching the leaf: it moved {moved * 1000:+.0f} mm"
-            if moved > self.WATCH_MOVED:
+            if closing * moved > self.WATCH_MOVED:
+                if self.push:
+                    # The hand stands in the leaf's way, between it and the base: it goes back to
+                    # where it held the lever, pushing the leaf back open if it meets it, and
+                    # takes the lever again, to hold the door open while the base passes.
+                    self.event(f"the leaf swings shut when let go ({-moved * 100:.0f} cm towards the hand in "
+                               f"{self.robot.time - t0:.1f} s): taking the lever again, to hold the door open")
+                    self._move = skills.MoveHand(self._T_rest, tol_m=0.01, tol_rad=0.05, settle_s=0.1,
+                                                 timeout=self.RETAKE_S)
+                    self._move.start(self.robot)
+                    self._phase = "retaking"
+                    return Status.RUNNING
                 # A closer swings it shut; the hand is on the wrong face to stop it.
                 return self._fail(f"the leaf swings shut when let go ({moved * 100:.0f} cm away from the hand in "
                                   f"{self.robot.time - t0:.1f} s): holding a pull door open from its doorway face "
@@ -374,6 +563,11 @@ class PassThrough(RobotBehaviour):
         odom = self.robot.odometry()
         self._carry = CarryHand(self.robot, np.linalg.inv(_base_pose(odom)) @ self.robot.hand_pose_commanded())
         self.robot.run_hand_controller(self._carry)
+        if self.push:
+            # The leaf stands beyond the doorway, the base before it, out of its swing: the arm
+            # folds back out of the doorway from here.
+            self._start_tucking()
+            return Status.RUNNING
         self._back_from = odom.xy
         self._phase = "backing"
         return Status.RUNNING
@@ -405,21 +599,25 @@ class PassThrough(RobotBehaviour):
         if blocked:
             self.event(f"no room behind the base on the map after {backed:.2f} m: folding the arm here")
         if self._clear_of_swing(odom) or backed > self.MAX_BACK or blocked:
-            self.robot.command_base(0.0, 0.0)
-            # Folded: the hand over the arm's base, approach forward, the fingers' axis down
-            # (home's hand, raised): the links fold over the base's top. At home the upper arm
-            # and forearm stood up to 15 cm beside the base (its boxes), and swung a 0.75 m
-            # leaf shut onto it.
-            T = np.eye(4)
-            T[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-            T[:3, 3] = self.TUCK_HAND
-            self._carry.T_base_hand = T
-            self._t_home = self.robot.time
-            self._phase = "tucking"
+            self._start_tucking()
             return Status.RUNNING
         self.robot.command_base(-0.1, 0.0)
         self.feedback_message = f"backing away from the leaf, {backed:.2f} m"
         return Status.RUNNING
+
+    def _start_tucking(self) -> None:
+        """Fold the arm over the base, the base still."""
+        self.robot.command_base(0.0, 0.0)
+        # Folded: the hand over the arm's base, approach forward, the fingers' axis down
+        # (home's hand, raised): the links fold over the base's top. At home the upper arm
+        # and forearm stood up to 15 cm beside the base (its boxes), and swung a 0.75 m
+        # leaf shut onto it.
+        T = np.eye(4)
+        T[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+        T[:3, 3] = self.TUCK_HAND
+        self._carry.T_base_hand = T
+        self._t_home = self.robot.time
+        self._phase = "tucking"
 
     def _robot_extent(self, odom) -> tuple[float, float]:
         """(right, left): the base's and the arm's extent (m) to either side of the base's
@@ -449,9 +647,15 @@ class PassThrough(RobotBehaviour):
                               f"{(gap_hi - gap_lo) * 100:.0f} cm, the base and the folded arm {(hi - lo) * 100:.0f} cm")
         centre = (gap_lo + gap_hi) / 2 - (lo + hi) / 2
         self.line_point = self.hinge + self.lat * centre
-        s_entry = -(self.width + self.robot.dims.base_radius + self.ENTRY_MARGIN)
-        s0 = min(self._s(odom.xy), s_entry)
-        path = np.vstack([odom.xy, self._line_path(s0, self._goal_s())])
+        if self.push:
+            # A push leaf stands beyond the doorway: from where the base stands, on or near
+            # the line (the opening's servo drove it there; backing onto the line's start
+            # turned it about in the doorway).
+            path = self._line_path(self._s(odom.xy), self._goal_s())
+        else:
+            # Onto the line outside the pull leaf's swing, on the robot's side.
+            s_entry = -(self.width + self.robot.dims.base_radius + self.ENTRY_MARGIN)
+            path = np.vstack([odom.xy, self._line_path(min(self._s(odom.xy), s_entry), self._goal_s())])
         self._follower = PathFollower(path, goal_yaw=self._heading, v_max=self.speed, omega_max=0.4,
                                       pos_tol=0.03, yaw_tol=np.deg2rad(5.0))
         self._phase = "driving"
@@ -493,6 +697,14 @@ class PassThrough(RobotBehaviour):
             return self._update_clearing()
         if self._phase == "feeling":
             return self._update_feeling()
+        if self._phase == "restoring":
+            return self._update_restoring()
+        if self._phase == "unpressing":
+            return self._update_unpressing()
+        if self._phase == "retaking":
+            return self._update_retaking()
+        if self._phase == "regrasping":
+            return self._update_regrasping()
         if self._phase == "releasing":
             return self._update_releasing()
         if self._phase == "watching":
@@ -517,6 +729,10 @@ class PassThrough(RobotBehaviour):
             self.robot.command_gripper(GRIPPER_OPEN)
             return self._fail(f"the arm cannot hold the door from here: the hand is {error * 100:.0f} cm off the "
                               f"handle {self._s(odom.xy):.2f} m past the plane")
+        if self._hold.sweep_left > 0.0:
+            self.robot.command_base(0.0, 0.0)
+            self.feedback_message = f"turning the leaf wider, {math.degrees(self._hold.sweep_left):.0f} deg to go"
+            return Status.RUNNING
         v, omega, done = self._follower.command(odom)
         self.robot.command_base(v, omega)
         s = self._s(odom.xy)

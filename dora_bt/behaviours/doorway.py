@@ -11,44 +11,43 @@ the line through the middle of the gap between the open leaf (at the hinge, ``TH
 thick) and the latch jamb, heading along ``u``.
 
 * Push door: the leaf stands on the far side, the robot in the doorway behind it (the
-  opening's base servo drove it there), the hand on the lever of the leaf's doorway face.
-  The hand first feels the leaf as a pull door's (below). Over ``FEEL_N`` (or with ``hold``)
-  the arm keeps the hand on the handle (:class:`HoldDoor`: it gives way to the force along
-  the leaf, not across it, and the arm-only IK keeps the arm's links off the leaf) while
-  the base drives through, so a closer cannot swing the leaf onto the base. The hold first
-  turns the leaf to ``WIDE_DEG`` by its lever, the base still (at the opening's 96 deg, 8 of
-  47 random push doors failed the hold as the base passed the hand; at 104 deg, 2 did, one
-  of them held at 96 deg). The hand lets go once the whole base is out of the leaf's swing (the disc of the
-  door's width about the hinge, plus ``margin``); the leaf may then close behind the
-  robot. Otherwise the hand
-  turns the lever back up to its rest (about the spindle, until the bar is level: opened
-  round a pressed lever, the fingers had nothing to close on again), lets go, backs off and
-  watches the leaf as a pull door's. A leaf that swings shut comes towards the hand, which
-  stands between it and the base: the hand goes back to where it held the lever, pushing
-  the leaf back open, takes the lever again and holds the door as above. A leaf that stays
-  is passed with nothing held: the arm folds over the base where it stands (the base is out
-  of the far side's swing) and the base drives from there along the gap's line. (The
-  feel alone does not tell them apart: the F/T bias reaches 2 N; on 47 random push doors,
-  leaves that stayed when let go read -6.5 to +2.7 N, and one that swung shut +1.9 N.)
-* Pull door: the leaf stands on the robot's side, the hand on the lever of its outer face
-  (the face turned away from the doorway). The hand first feels the leaf: it eases it
-  ``FEEL_EASE`` m towards closing over ``FEEL_S`` s and averages the wrist force along that
-  way (a leaf that closes by itself keeps pulling; one the hinge's friction holds has to be
-  pushed). Over ``FEEL_N`` the leaf has a closer that would swing it shut across the base's
-  way once let go: FAILURE, naming it, with the door held open (holding a pull door from its
-  doorway face while the base passes is not implemented); up to ``FEEL_WATCH_N``, near what
-  the wrist's bias reads, it is let go all the same when the base stands outside the leaf's
-  swing (a leaf that then closes closes clear of the base). Otherwise the hand lets go, backs
-  ``WATCH_BACKOFF`` m off the face and watches it with the wrist camera for ``WATCH_S`` s (the
-  median depth of a patch at the image's centre, along the hand's approach axis): a face that
-  moves ``WATCH_MOVED`` m away is a leaf swinging shut (FAILURE, naming it). A leaf that stays
-  is passed with nothing held: the base backs straight away, the hand carried with it
-  (:class:`CarryHand`), until the hand and the folded arm's hand (``TUCK_HAND``) are outside
-  the leaf's swing by ``HOME_MARGIN``; the arm folds over the base (its links kept off the
-  leaf by the arm-only IK; a joint-space move home swept the leaf shut); the line through
-  the gap is centred on the base's and the folded arm's extent (the robot's own collision
-  boxes: :meth:`dora_bt.interface.Robot.body_boxes`), and the base drives onto it outside
-  the leaf's swing and along it through the doorway.
+  opening's base servo drove it there), the hand on the lever of the leaf's doorway face. The
+  hand first feels the leaf as a pull door's (below). Over ``FEEL_N`` (or with ``hold``) the
+  arm keeps the hand on the handle (:class:`HoldDoor`: it gives way to the force along the
+  leaf, not across it, and the arm-only IK keeps the arm's links off the leaf) while the base
+  drives through, so a closer cannot swing the leaf onto the base. The hold first turns the
+  leaf to ``WIDE_DEG`` by its lever, the base still (at the opening's 96 deg, 8 of 47 random
+  push doors failed the hold as the base passed the hand; at 104 deg, 2 did, one of them held
+  at 96 deg). The hand lets go once the whole base is out of the leaf's swing (the disc of the
+  door's width about the hinge, plus ``margin``); the leaf may then close behind the robot.
+  Otherwise the hand turns the lever back up to its rest (about the spindle, until the bar is
+  level: opened round a pressed lever, the fingers had nothing to close on again), lets go,
+  backs off and watches the leaf as a pull door's. A leaf that swings shut comes towards the
+  hand, which stands between it and the base: the hand goes back to where it held the lever,
+  pushing the leaf back open, takes the lever again and holds the door as above. A leaf that
+  stays is passed with nothing held: the arm folds over the base where it stands (the base is
+  out of the far side's swing) and the base drives from there along the gap's line. (The feel
+  alone does not tell them apart: the F/T bias reaches 2 N; on 47 random push doors, leaves
+  that stayed when let go read -6.5 to +2.7 N, and one that swung shut +1.9 N.)
+* Pull door: the leaf stands on the robot's side, the hand on the lever of its outer face (the
+  face turned away from the doorway). The hand first feels the leaf: it eases it ``FEEL_EASE``
+  m towards closing over ``FEEL_S`` s and averages the wrist force along that way (a leaf that
+  closes by itself keeps pulling; one the hinge's friction holds has to be pushed). Over
+  ``FEEL_N`` the leaf has a closer that would swing it shut across the base's way once let go:
+  FAILURE, naming it, with the door held open (holding a pull door from its doorway face while
+  the base passes is not implemented); up to ``FEEL_WATCH_N``, near what the wrist's bias
+  reads, it is let go all the same when the base stands outside the leaf's swing (a leaf that
+  then closes closes clear of the base). Otherwise the hand turns the lever back up to its
+  rest (as a push door's), lets go, backs ``WATCH_BACKOFF`` m off the face and watches it with
+  the wrist camera for ``WATCH_S`` s (the median depth of a patch at the image's centre, along
+  the hand's approach axis): a face that moves ``WATCH_MOVED`` m away is a leaf swinging shut
+  (FAILURE, naming it). A leaf that stays is passed with nothing held: the base backs straight
+  away, the hand carried with it (:class:`CarryHand`), until the hand and the folded arm's
+  hand (``TUCK_HAND``) are outside the leaf's swing by ``HOME_MARGIN``; the arm folds over the
+  base (its links kept off the leaf by the arm-only IK; a joint-space move home swept the leaf
+  shut); the line through the gap is centred on the base's and the folded arm's extent (the
+  robot's own collision boxes: :meth:`dora_bt.interface.Robot.body_boxes`), and the base
+  drives onto it outside the leaf's swing and along it through the doorway.
 
 SUCCESS when the base's centre is ``past`` m (plus half its length) beyond the door's
 plane and out of the leaf's swing, the door let go; FAILURE, after letting go, when the
@@ -419,10 +418,7 @@ class PassThrough(RobotBehaviour):
             # Turn the lever back up to its rest first (let go pressed, it sprang out of the
             # open fingers, and they closed on nothing when the leaf swung back), then let
             # go of it there and watch the leaf.
-            self._T_rest = self._lever_rest_pose(self._T_feel)
-            self._move = skills.MoveHand(self._T_rest, tol_m=0.01, tol_rad=0.05, settle_s=0.1, timeout=self.UNPRESS_S)
-            self._move.start(self.robot)
-            self._phase = "unpressing"
+            self._start_unpressing()
             self.event(f"push door: the leaf pulls the hand {pull:+.1f} N towards closing; turning the lever back up "
                        f"and letting go of it, to watch whether the leaf stays open")
             return Status.RUNNING
@@ -432,14 +428,23 @@ class PassThrough(RobotBehaviour):
             return self._fail(f"the leaf pulls the hand {pull:.0f} N towards closing (a closer): passing a pull "
                               f"door that swings shut needs it held from its doorway face, which is not "
                               f"implemented; the door is held open")
-        self._release = skills.Release(backoff=self.WATCH_BACKOFF)
-        self._release.start(self.robot)
-        self._phase = "releasing"
+        # As a push door's: the lever turned back up before letting go (let go pressed, it
+        # sprang up and knocked a 0.81 m leaf from 93 to 88.5 deg, which then crept on into
+        # the base's way: open_and_pass seed 91, episode 24).
+        self._start_unpressing()
         why = (" (near what the wrist's bias reads: a weak closer or the hinge's friction; the base stands "
                "outside the leaf's swing)" if pull > self.FEEL_N else "")
-        self.event(f"{'push' if self.push else 'pull'} door: the leaf pulls the hand {pull:+.1f} N towards "
-                   f"closing{why}; letting go of the handle, to watch whether it stays open")
+        self.event(f"pull door: the leaf pulls the hand {pull:+.1f} N towards closing{why}; turning the lever back up "
+                   f"and letting go of it, to watch whether the leaf stays open")
         return Status.RUNNING
+
+    def _start_unpressing(self) -> None:
+        """Turn the lever back up to its rest, the hand where the feel started (the leaf
+        eased back), then let go of it (:meth:`_update_unpressing`)."""
+        self._T_rest = self._lever_rest_pose(self._T_feel)
+        self._move = skills.MoveHand(self._T_rest, tol_m=0.01, tol_rad=0.05, settle_s=0.1, timeout=self.UNPRESS_S)
+        self._move.start(self.robot)
+        self._phase = "unpressing"
 
     def _lever_rest_pose(self, T_hand: np.ndarray) -> np.ndarray:
         """The hand pose (4x4) on the lever at its rest, from ``T_hand`` on the lever pressed:

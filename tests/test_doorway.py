@@ -81,9 +81,11 @@ def test_the_arm_keeps_off_a_narrow_push_door_held_while_the_base_passes(capsys,
     assert out["peak_force_n"] <= 80.0
 
 
-# open_and_pass campaign seed 79, episode 34: a pull door let go swings on to its stop, out of the
-# wrist camera's view. The watch's clock started at the first depth seen, so it never started, and
-# the node waited for its 90 s timeout.
+# open_and_pass campaign seed 79, episode 34: a pull door let go with its lever pressed. The lever
+# sprang up, the leaf swung on to its stop, out of the wrist camera's view, and the node waited for
+# its 90 s timeout (the watch's clock started at the first depth seen; since then it fails in 1.5 s,
+# "cannot see the leaf"). With the lever turned back up before letting go, the leaf stays in view,
+# and stays open.
 LEAF_OUT_OF_VIEW = (
     "--scene random --seed 4050427584 "
     "--start=2.456552300533147,-1.6654811291635632,-2.6442355262620523 --door width=1.08096654303738 "
@@ -101,11 +103,34 @@ LEAF_OUT_OF_VIEW = (
 )
 
 
-def test_a_leaf_the_camera_does_not_see_after_letting_go_ends_the_watch_in_its_time(capsys):
+def test_a_pull_leaf_let_go_with_its_lever_turned_up_first_stays_in_view_and_is_passed(capsys):
     out = _run_cli(capsys, LEAF_OUT_OF_VIEW)
-    assert out["status"] == "FAILURE"
-    assert "cannot see the leaf from the hand after letting go" in out["reason"], out["reason"]
-    assert out["base_contact_ticks"] == 0
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["passed_through"] is True and out["base_contact_ticks"] == 0
+
+
+class _Clock:
+    time = 0.0
+
+
+@pytest.mark.parametrize("push", [False, True])
+def test_a_leaf_the_camera_does_not_see_after_letting_go_ends_the_watch_in_its_time(push):
+    """The watch's clock runs from its start, not from the first depth seen."""
+    from dora_bt.behaviours.base import Status
+    from dora_bt.behaviours.doorway import PassThrough
+
+    node = PassThrough.__new__(PassThrough)
+    node.robot, node.push, node.events = _Clock(), push, []
+    node.robot.command_base = lambda v, w: None
+    node._face_depth = lambda: None  # nothing in the patch the camera watches
+    node._watch, node._t_watch, node._phase = [], 0.0, "watching"
+    status = Status.RUNNING
+    while status == Status.RUNNING and node.robot.time < 10.0:
+        node.robot.time += 0.05
+        status = node._update_watching()
+    assert status == Status.FAILURE
+    assert node.robot.time == pytest.approx(PassThrough.WATCH_S, abs=0.06)
+    assert "cannot see the leaf from the hand after letting go" in node._error
 
 
 # open_and_pass campaign seed 79, episode 32: a pull door whose hinge's friction (7.3 N m) holds

@@ -136,8 +136,9 @@ class HoldDoor:
         """Turn the hold about the vertical through ``hinge_point`` by ``angle`` rad (signed,
         about +z) at ``rate`` rad/s: the leaf turned by its lever, the give along it taking
         up the hinge estimate's error. The turn stops where the hand force reaches
-        ``sweep_force`` (the leaf's stop, a wall behind it). A MoveHand along the chord
-        instead loaded the hinge radially: up to 174 N."""
+        ``sweep_force`` (the leaf's stop, a wall behind it: turned without that check to an
+        angle read 6 deg low, 8 of 8 leaves met their stop, and the hand force reached
+        81-90 N, 174 N through a stiff MoveHand)."""
         self._sweep = (np.asarray(hinge_point, dtype=float).copy(), math.copysign(abs(rate), angle))
         self.sweep_left = abs(float(angle))
 

@@ -136,9 +136,10 @@ class HoldDoor:
         """Turn the hold about the vertical through ``hinge_point`` by ``angle`` rad (signed,
         about +z) at ``rate`` rad/s: the leaf turned by its lever, the give along it taking
         up the hinge estimate's error. The turn stops where the hand force reaches
-        ``sweep_force`` (the leaf's stop, a wall behind it: turned without that check to an
-        angle read 6 deg low, 8 of 8 leaves met their stop, and the hand force reached
-        81-90 N, 174 N through a stiff MoveHand)."""
+        ``sweep_force`` (the leaf's stop, a wall behind it: without that check, aimed at an
+        angle read 6 deg low, some 111 deg, past the simulated doors' 110 deg stop, 8 of 8
+        traced holds tripped the 80 N limit. Turned by a MoveHand instead, the hand force
+        reached 174 N; that was not traced)."""
         self._sweep = (np.asarray(hinge_point, dtype=float).copy(), math.copysign(abs(rate), angle))
         self.sweep_left = abs(float(angle))
 

@@ -185,6 +185,32 @@ def test_the_hold_gives_way_along_the_leaf_but_not_across_it():
     assert np.linalg.norm(goal[:3, 3]) == pytest.approx(hold.max_give)
 
 
+
+def test_the_hold_turns_about_the_hinge_at_its_rate_and_stops_where_the_leaf_resists():
+    T = np.eye(4)
+    T[:3, 3] = [0.9, 0.0, 1.0]  # the hand 0.9 m from a hinge at the origin
+    hold = HoldDoor(T, tare_samples=1)
+    hold.across = np.array([0.0, 1.0, 0.0])
+    hold.turn(np.array([0.0, 0.0, 1.0]), np.deg2rad(10.0), np.deg2rad(8.0))
+    hold.update(0.0, T, _wrench([0.0, 0.0, 0.0]), 0.01)  # the tare
+    for _ in range(100):  # 1 s at 8 deg/s
+        goal, _ = hold.update(0.0, T, _wrench([0.0, 0.0, 0.0]), 0.01)
+    assert np.rad2deg(np.arctan2(goal[1, 3], goal[0, 3])) == pytest.approx(8.0, abs=1e-6)
+    assert np.linalg.norm(goal[:2, 3]) == pytest.approx(0.9)  # on the arc, not the chord
+    np.testing.assert_allclose(hold.across, [-np.sin(np.deg2rad(8.0)), np.cos(np.deg2rad(8.0)), 0.0], atol=1e-9)
+    for _ in range(100):
+        goal, _ = hold.update(0.0, T, _wrench([0.0, 0.0, 0.0]), 0.01)
+    assert hold.sweep_left == 0.0
+    assert np.rad2deg(np.arctan2(goal[1, 3], goal[0, 3])) == pytest.approx(10.0, abs=1e-6)  # no further
+
+    resisted = HoldDoor(T, tare_samples=1)
+    resisted.turn(np.array([0.0, 0.0, 1.0]), np.deg2rad(10.0), np.deg2rad(8.0))
+    resisted.update(0.0, T, _wrench([0.0, 0.0, 0.0]), 0.01)
+    for _ in range(50):
+        resisted.update(0.0, T, _wrench([0.0, -60.0, 0.0]), 0.01)  # the leaf at its stop
+    assert resisted.sweep_left == 0.0 and resisted.sweep_stopped > resisted.sweep_force
+    assert resisted.tripped is None  # 60 N: under the force limit (none set)
+
 # open_and_pass campaign seed 85, episode 26: a 0.72 m push door that its hinge's friction (5.5 N m)
 # holds against its closer (3.4 N m at 95 deg). Held, the arm fell 5 cm off the handle as the base
 # passed it; let go, with the arm folded, the base passes with 6 cm on either side.

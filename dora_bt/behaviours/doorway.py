@@ -16,7 +16,7 @@ thick) and the latch jamb, heading along ``u``.
   arm keeps the hand on the handle (:class:`HoldDoor`: it gives way to the force along the
   leaf, not across it, and the arm-only IK keeps the arm's links off the leaf) while the base
   drives through, so a closer cannot swing the leaf onto the base. The hold first turns the
-  leaf to ``WIDE_DEG`` by its lever, the base still (at the opening's 96 deg, 8 of 47 random
+  leaf to ``WIDE_DEG`` by its lever, the base still (at the opening's 96 deg, 10 of 79 random
   push doors failed the hold as the base passed the hand; at 104 deg, 2 did, one of them held
   at 96 deg). The hand lets go once the whole base is out of the leaf's swing (the disc of the
   door's width about the hinge, plus ``margin``); the leaf may then close behind the robot.
@@ -69,6 +69,9 @@ from .. import skills
 from ..skills.skill import GRIPPER_OPEN
 from ..skills.target import _rotation
 from .base import RobotBehaviour, Status, parameter
+
+
+_Z = np.array([0.0, 0.0, 1.0])
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -147,8 +150,7 @@ class HoldDoor:
         point, rate = self._sweep
         step = math.copysign(min(abs(rate) * dt, self.sweep_left), rate)
         self.sweep_left -= abs(step)
-        c, s = math.cos(step), math.sin(step)
-        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        R = _rotation(_Z, step)
         self.T[:3, :3] = R @ self.T[:3, :3]
         self.T[:3, 3] = point + R @ (self.T[:3, 3] - point)
         self.p0 = point + R @ (self.p0 - point)
@@ -314,10 +316,10 @@ class PassThrough(RobotBehaviour):
     def _start_widening(self) -> None:
         """Push door: hold it, the hold first turning the leaf to ``WIDE_DEG`` by its lever
         (the hand along the arc about the hinge at ``WIDEN_RATE``; the base waits). At 96 deg,
-        8 of 47 random push doors (open_and_pass seeds 83 and 85) failed the hold as the base
-        passed the hand (the arm 5 cm off it, or the force limit); at 104 deg, 2 did (one of
-        them held at 96 deg, the other not). The hand
-        holds more to the hinge's side of the base's way, and the leaf stands clear of it."""
+        10 of 79 random push doors (open_and_pass seeds 83-89) failed the hold as the base
+        passed the hand (8 with the arm 5 cm off it, 2 at the force limit); at 104 deg, 2 did
+        (one of them held at 96 deg, the other not). The hand holds more to the hinge's side
+        of the base's way, and the leaf stands clear of it."""
         T = self.robot.hand_pose_commanded()
         turn = math.radians(self.WIDE_DEG) - self._leaf_angle(T[:3, 3])
         self._start_holding(self.robot.odometry())
@@ -468,10 +470,16 @@ class PassThrough(RobotBehaviour):
         T[:3, 3] = spindle + R @ (p - spindle)
         return T
 
-    def _update_unpressing(self) -> Status:
-        result = self._move.poll(self.robot)
+    def _ended(self, skill: skills.Skill, doing: str):
+        """The skill's result once it has ended; None while it runs, ``doing`` the feedback."""
+        result = skill.poll(self.robot)
         if result.status == skills.RUNNING:
-            self.feedback_message = "turning the lever back up"
+            self.feedback_message = doing
+            return None
+        return result
+
+    def _update_unpressing(self) -> Status:
+        if self._ended(self._move, "turning the lever back up") is None:
             return Status.RUNNING
         self._release = skills.Release(backoff=self.WATCH_BACKOFF)
         self._release.start(self.robot)
@@ -479,9 +487,8 @@ class PassThrough(RobotBehaviour):
         return Status.RUNNING
 
     def _update_retaking(self) -> Status:
-        result = self._move.poll(self.robot)
-        if result.status == skills.RUNNING:
-            self.feedback_message = "back to the lever, the leaf swinging shut"
+        result = self._ended(self._move, "back to the lever, the leaf swinging shut")
+        if result is None:
             return Status.RUNNING
         if result.status == skills.FAILURE:
             return self._fail(f"the leaf swings shut when let go, and the hand did not get back to the lever: "
@@ -492,9 +499,8 @@ class PassThrough(RobotBehaviour):
         return Status.RUNNING
 
     def _update_regrasping(self) -> Status:
-        result = self._grasp.poll(self.robot)
-        if result.status == skills.RUNNING:
-            self.feedback_message = "taking the lever again"
+        result = self._ended(self._grasp, "taking the lever again")
+        if result is None:
             return Status.RUNNING
         if result.status == skills.FAILURE:
             return self._fail(f"the leaf swings shut when let go, and the lever was not taken again: {result.message}")
@@ -514,9 +520,8 @@ class PassThrough(RobotBehaviour):
         return nearest > self.width + self.HOME_MARGIN
 
     def _update_releasing(self) -> Status:
-        result = self._release.poll(self.robot)
-        if result.status == skills.RUNNING:
-            self.feedback_message = "letting go of the handle"
+        result = self._ended(self._release, "letting go of the handle")
+        if result is None:
             return Status.RUNNING
         if result.status == skills.FAILURE:
             return self._fail(f"could not let go of the handle: {result.message}")
@@ -740,6 +745,9 @@ class PassThrough(RobotBehaviour):
             self.robot.command_base(0.0, 0.0)
             self.feedback_message = f"turning the leaf wider, {math.degrees(self._hold.sweep_left):.0f} deg to go"
             return Status.RUNNING
+        if self._hold.sweep_stopped is not None:
+            self.event(f"the leaf resists turning wider ({self._hold.sweep_stopped:.0f} N): held where it is")
+            self._hold.sweep_stopped = None
         v, omega, done = self._follower.command(odom)
         self.robot.command_base(v, omega)
         s = self._s(odom.xy)
@@ -753,9 +761,8 @@ class PassThrough(RobotBehaviour):
         return Status.RUNNING
 
     def _update_clearing(self) -> Status:
-        result = self._release.poll(self.robot)
-        if result.status == skills.RUNNING:
-            self.feedback_message = "letting go of the door"
+        result = self._ended(self._release, "letting go of the door")
+        if result is None:
             return Status.RUNNING
         if result.status == skills.FAILURE:
             return self._fail(f"could not let go of the handle: {result.message}")

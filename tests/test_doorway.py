@@ -133,6 +133,27 @@ def test_a_leaf_the_camera_does_not_see_after_letting_go_ends_the_watch_in_its_t
     assert "cannot see the leaf from the hand after letting go" in node._error
 
 
+@pytest.mark.parametrize("push", [False, True])
+def test_a_first_depth_far_beyond_the_face_let_go_of_ends_the_watch_at_once(push):
+    """A leaf that swung out of the camera's patch while the hand let go (a low-damped closer
+    slammed a pull leaf shut in 1.5 s) is not taken for one that stays: the patch then sees
+    the far wall, steady, and the base drove into the closed door."""
+    from dora_bt.behaviours.base import Status
+    from dora_bt.behaviours.doorway import PassThrough
+
+    node = PassThrough.__new__(PassThrough)
+    node.robot, node.push, node.events = _Clock(), push, []
+    node.robot.command_base = lambda v, w: None
+    node._watch, node._t_watch, node._phase = [], 0.0, "watching"
+    node._face_depth = lambda: 4.9  # the wall beyond, not the face 0.3 m off the hand
+    node.robot.time = 0.05
+    assert node._update_watching() == Status.FAILURE
+    assert ("swings shut" if not push else "moves away") in node._error
+    node._phase, node._watch = "watching", []
+    node._face_depth = lambda: PassThrough.WATCH_BACKOFF + 0.07  # the face, where it was let go
+    assert node._update_watching() == Status.RUNNING
+
+
 # open_and_pass campaign seed 79, episode 32: a pull door whose hinge's friction (7.3 N m) holds
 # it against its closer (6.8 N m at 90 deg), read as pulling the lever 3 N towards closing, and held
 # open. Near the wrist's bias, with the base outside the leaf's swing, it is now let go and watched.

@@ -41,7 +41,8 @@ thick) and the latch jamb, heading along ``u``.
   rest (as a push door's), lets go, backs ``WATCH_BACKOFF`` m off the face and watches it with
   the wrist camera for ``WATCH_S`` s (the median depth of a patch at the image's centre, along
   the hand's approach axis): a face that moves ``WATCH_MOVED`` m away is a leaf swinging shut
-  (FAILURE, naming it). A leaf that stays is passed with nothing held: the base backs straight
+  (FAILURE, naming it), and so is a first depth more than ``WATCH_FAR`` beyond
+  ``WATCH_BACKOFF`` (the leaf swung out of the patch while the hand let go). A leaf that stays is passed with nothing held: the base backs straight
   away, the hand carried with it (:class:`CarryHand`), until the hand and the folded arm's
   hand (``TUCK_HAND``) are outside the leaf's swing by ``HOME_MARGIN``; the arm folds over the
   base (its links kept off the leaf by the arm-only IK; a joint-space move home swept the leaf
@@ -223,6 +224,7 @@ class PassThrough(RobotBehaviour):
     WATCH_PATCH_PX = 30  # half-size (px) of the image patch the leaf's face is watched in
     WATCH_S = 1.5  # s the leaf is watched after letting go
     WATCH_MOVED = 0.01  # m the face may move away from the hand in that time and count as staying
+    WATCH_FAR = 0.25  # m beyond WATCH_BACKOFF: a first depth farther than this is not the face let go of
     HOME_MARGIN = 0.15  # m
     MAX_BACK = 1.0  # m the base backs away at most before the arm folds
     BACK_LOOK = 0.15  # m behind the base's rear edge the map must be free to back on
@@ -541,6 +543,14 @@ class PassThrough(RobotBehaviour):
         # Closing, a pull door's outer face moves away from the hand, a push door's doorway
         # face towards it.
         closing = -1.0 if self.push else 1.0
+        if d is not None and len(self._watch) == 1 and d > self.WATCH_BACKOFF + self.WATCH_FAR:
+            # The first depth seen is not the face the hand let go of (0.36-0.40 m off it on
+            # the doorways tried): the leaf had swung out of the patch while the hand let go. A
+            # pull leaf with a low-damped closer slammed shut in 1.5 s meanwhile, the patch then
+            # saw the far wall, and without this check the base drove into the closed door.
+            where = "swings shut" if not self.push else "moves away"
+            return self._fail(f"the leaf {where} when let go: the wrist camera sees {d:.2f} m beyond the hand "
+                              f"where its face stood {self.WATCH_BACKOFF:.1f} m off")
         if self._watch and d is not None:
             moved = d - float(np.median([v for _, v in self._watch[:3]]))
             self.feedback_message = f"watching the leaf: it moved {moved * 1000:+.0f} mm"

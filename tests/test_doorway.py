@@ -30,14 +30,16 @@ def test_a_pull_door_that_stays_open_is_let_go_and_passed():
     assert out["door_angle_deg"] > 85.0  # it stayed where the robot let it go
 
 
-def test_a_pull_door_whose_closer_pulls_it_shut_is_felt_and_not_let_go():
-    # 3 N m/rad x 1.6 rad against 6 N m of hinge friction stays when let go; 4 N m/rad against 0.5 does not
+def test_a_pull_door_whose_closer_slams_it_shut_is_let_go_clear_of_the_base_and_fails_naming_it():
+    # 4 N m/rad x 1.6 rad against 0.5 N m of friction and 2 N m s/rad of damping: shut in 1.5 s,
+    # out of the wrist camera's patch before the hand had backed off. The base stands outside the
+    # leaf's swing. (With a first depth taken for the face, the base drove into the closed door.)
     out = run_mission(PASS_TREE, door=DoorSpec(opens="pull", closer=4.0))
     assert out["status"] == "FAILURE"
-    assert "towards closing (a closer)" in out["reason"]
+    assert "swings shut when let go" in out["reason"], out["reason"]
     assert out["passed_through"] is False
     assert out["base_contact_ticks"] == 0
-    assert out["door_angle_deg"] > 85.0  # still held
+    assert out["door_angle_deg"] < out["max_door_angle_deg"] - 10.0  # let go, closing clear of the robot
 
 
 # open_and_pass campaign seed 71, episode 9: a 0.73 m push door, 5.5 cm beside the base in the

@@ -33,16 +33,18 @@ thick) and the latch jamb, heading along ``u``.
   face turned away from the doorway). The hand first feels the leaf: it eases it ``FEEL_EASE``
   m towards closing over ``FEEL_S`` s and averages the wrist force along that way (a leaf that
   closes by itself keeps pulling; one the hinge's friction holds has to be pushed). Over
-  ``FEEL_N`` the leaf has a closer that would swing it shut across the base's way once let go:
-  FAILURE, naming it, with the door held open (holding a pull door from its doorway face while
-  the base passes is not implemented); up to ``FEEL_WATCH_N``, near what the wrist's bias
-  reads, it is let go all the same when the base stands outside the leaf's swing (a leaf that
-  then closes closes clear of the base). Otherwise the hand turns the lever back up to its
-  rest (as a push door's), lets go, backs ``WATCH_BACKOFF`` m off the face and watches it with
-  the wrist camera for ``WATCH_S`` s (the median depth of a patch at the image's centre, along
-  the hand's approach axis): a face that moves ``WATCH_MOVED`` m away is a leaf swinging shut
-  (FAILURE, naming it), and so is a first depth more than ``WATCH_FAR`` beyond
-  ``WATCH_BACKOFF`` (the leaf swung out of the patch while the hand let go). A leaf that stays is passed with nothing held: the base backs straight
+  ``FEEL_N`` the leaf may have a closer that would swing it shut across the base's way once let
+  go: with the base standing in the leaf's swing, FAILURE, naming it, with the door held open
+  (holding a pull door from its doorway face while the base passes is not implemented); with
+  the base outside it, the leaf is let go and watched all the same (one that then closes closes
+  clear of the base; the feel read up to 6 N on leaves the hinge's friction held, and capped at
+  4.5 N it held 4 leaves that stayed when let go, of 160 random doors, open and failed them).
+  Otherwise the hand turns the lever back up to its rest (as a push door's), lets go, backs
+  ``WATCH_BACKOFF`` m off the face and watches it with the wrist camera for ``WATCH_S`` s (the
+  median depth of a patch at the image's centre, along the hand's approach axis): a face that
+  moves ``WATCH_MOVED`` m away is a leaf swinging shut (FAILURE, naming it), and so is a first
+  depth more than ``WATCH_FAR`` beyond ``WATCH_BACKOFF`` (the leaf swung out of the patch while
+  the hand let go). A leaf that stays is passed with nothing held: the base backs straight
   away, the hand carried with it (:class:`CarryHand`), until the hand and the folded arm's
   hand (``TUCK_HAND``) are outside the leaf's swing by ``HOME_MARGIN``; the arm folds over the
   base (its links kept off the leaf by the arm-only IK; a joint-space move home swept the leaf
@@ -215,7 +217,6 @@ class PassThrough(RobotBehaviour):
     FEEL_S = 1.0  # s the held lever is felt for before letting go of a pull door
     FEEL_EASE = 0.015  # m the hand eases the leaf towards closing meanwhile
     FEEL_N = 3.0  # N towards closing above which the leaf is taken to swing shut when let go (F/T bias <= 2 N)
-    FEEL_WATCH_N = 4.5  # N: up to this, with the base outside the leaf's swing, let go and watch all the same
     WIDE_DEG = 104.0  # deg: a push leaf held while the base passes is first turned this wide
     WIDEN_RATE = 8.0  # deg/s it is turned at
     UNPRESS_S = 3.0  # s the hand is given to turn a push door's lever back up before letting go
@@ -428,18 +429,18 @@ class PassThrough(RobotBehaviour):
             self.event(f"push door: the leaf pulls the hand {pull:+.1f} N towards closing; turning the lever back up "
                        f"and letting go of it, to watch whether the leaf stays open")
             return Status.RUNNING
-        marginal = pull <= self.FEEL_WATCH_N and self._base_outside_swing()
-        if pull > self.FEEL_N and not marginal:
+        outside = self._base_outside_swing()
+        if pull > self.FEEL_N and not outside:
             self.robot.command_hand(self._T_feel)  # back to where the opening left it
-            return self._fail(f"the leaf pulls the hand {pull:.0f} N towards closing (a closer): passing a pull "
-                              f"door that swings shut needs it held from its doorway face, which is not "
-                              f"implemented; the door is held open")
+            return self._fail(f"the leaf pulls the hand {pull:.0f} N towards closing (a closer), and the base stands "
+                              f"in its swing: passing a pull door that swings shut needs it held from its doorway "
+                              f"face, which is not implemented; the door is held open")
         # As a push door's: the lever turned back up before letting go (let go pressed, it
         # sprang up and knocked a 0.81 m leaf from 93 to 88.5 deg, which then crept on into
         # the base's way: open_and_pass seed 91, episode 24).
         self._start_unpressing()
-        why = (" (near what the wrist's bias reads: a weak closer or the hinge's friction; the base stands "
-               "outside the leaf's swing)" if pull > self.FEEL_N else "")
+        why = (" (a closer, or the hinge's friction and the wrist's bias: the feel read up to 6 N on leaves that "
+               "stayed; the base stands outside the leaf's swing)" if pull > self.FEEL_N else "")
         self.event(f"pull door: the leaf pulls the hand {pull:+.1f} N towards closing{why}; turning the lever back up "
                    f"and letting go of it, to watch whether the leaf stays open")
         return Status.RUNNING

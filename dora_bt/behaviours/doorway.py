@@ -37,8 +37,8 @@ thick) and the latch jamb, heading along ``u``.
   go: with the base standing in the leaf's swing, FAILURE, naming it, with the door held open
   (holding a pull door from its doorway face while the base passes is not implemented); with
   the base outside it, the leaf is let go and watched all the same (one that then closes closes
-  clear of the base; the feel read up to 6 N on leaves the hinge's friction held, and capped at
-  4.5 N it held 4 leaves that stayed when let go, of 160 random doors, open and failed them).
+  clear of the base; leaves that read 5-6 N stayed when let go, and a 4.5 N cap held 4 such
+  leaves of 160 random doors open and failed them).
   Otherwise the hand turns the lever back up to its rest (as a push door's), lets go, backs
   ``WATCH_BACKOFF`` m off the face and watches it with the wrist camera for ``WATCH_S`` s (the
   median depth of a patch at the image's centre, along the hand's approach axis): a face that

@@ -233,6 +233,7 @@ class PassThrough(RobotBehaviour):
     MIN_ROOM = 0.02  # m beside the robot on either side in the gap, at least
     HOME_S = 8.0  # s the arm is given to fold
     ENTRY_MARGIN = 0.1  # m: the base turns onto the doorway's line this far outside the leaf's swing
+    _ON_ODOMETRY = frozenset({"holding", "backing", "tucking", "driving"})  # the phases whose step takes odometry
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
@@ -324,7 +325,8 @@ class PassThrough(RobotBehaviour):
         (one of them held at 96 deg, the other not). The hand holds more to the hinge's side
         of the base's way, and the leaf stands clear of it."""
         T = self.robot.hand_pose_commanded()
-        turn = math.radians(self.WIDE_DEG) - self._leaf_angle(T[:3, 3])
+        angle = self._leaf_angle(T[:3, 3])
+        turn = math.radians(self.WIDE_DEG) - angle
         self._start_holding(self.robot.odometry())
         if turn > 0.0:
             # The sense about the vertical that takes the hand away from the closed leaf.
@@ -332,7 +334,7 @@ class PassThrough(RobotBehaviour):
             sense = 1.0 if d[0] * t_open[1] - d[1] * t_open[0] > 0 else -1.0
             self._hold.turn(np.array([*self.hinge, T[2, 3]]), sense * turn, math.radians(self.WIDEN_RATE))
             self.event(f"push door: turning the leaf {math.degrees(turn):.0f} deg wider by its lever, "
-                       f"from {math.degrees(self._leaf_angle(T[:3, 3])):.0f} to {self.WIDE_DEG:.0f} deg, "
+                       f"from {math.degrees(angle):.0f} to {self.WIDE_DEG:.0f} deg, "
                        f"before the base drives")
 
     def _update_restoring(self) -> Status:
@@ -714,31 +716,10 @@ class PassThrough(RobotBehaviour):
                 self.robot.command_gripper(GRIPPER_OPEN)
             return self._fail(f"timed out after {self.timeout:.0f} s ({self._phase})")
         odom = self.robot.odometry()
-        if self._phase == "holding":
-            return self._update_holding(odom)
-        if self._phase == "clearing":
-            return self._update_clearing()
-        if self._phase == "feeling":
-            return self._update_feeling()
-        if self._phase == "restoring":
-            return self._update_restoring()
-        if self._phase == "unpressing":
-            return self._update_unpressing()
-        if self._phase == "retaking":
-            return self._update_retaking()
-        if self._phase == "regrasping":
-            return self._update_regrasping()
-        if self._phase == "releasing":
-            return self._update_releasing()
-        if self._phase == "watching":
-            return self._update_watching()
-        if self._phase == "backing":
-            return self._update_backing(odom)
-        if self._phase == "tucking":
-            return self._update_tucking(odom)
-        if self._phase == "driving":
-            return self._update_driving(odom)
-        return self._fail(f"unknown phase {self._phase!r}")
+        step = getattr(self, f"_update_{self._phase}", None)  # each phase has its _update_<phase>
+        if step is None:
+            return self._fail(f"unknown phase {self._phase!r}")
+        return step(odom) if self._phase in self._ON_ODOMETRY else step()
 
     def _update_holding(self, odom) -> Status:
         self.peak_force_n = max(self.peak_force_n or 0.0, self._hold.peak_force_n)

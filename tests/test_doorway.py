@@ -280,6 +280,30 @@ def test_a_push_door_that_swings_shut_when_let_go_is_taken_again_and_held(capsys
     assert out["peak_force_n"] <= 80.0
 
 
+# open_and_pass campaign seed 109, episode 18: a 0.71 m push door with a closer, held while the
+# base passes. The arm came to its reach 5 cm short of the goal (the elbow straight, the hand
+# 2.4 cm behind its hold) and the hold tripped the force limit at 81 N, the base already 6.5 cm
+# outside the leaf's swing. The hand now lets go there.
+REACH_PUSH = (
+    "--scene random --seed 1187815392 --start=3.1119697545496887,1.3043291655789218,-1.1147132253323604 "
+    "--door width=0.7139337004745677 --door height=2.0166423804794444 --door thickness=0.05342580887242977 "
+    "--door mass=40.90187767223275 --door hinge=right --door opens=push --door handle_height=1.1714401399790133 "
+    "--door handle_length=0.13697952147397108 --door damping=2.8908231177658115 --door friction=7.143536395747505 "
+    "--door closer=4.39110035045761 --door latch=true --door release_angle=0.3319940422244754 "
+    "--door lever_stiffness=1.7856617816689573 --look wall=0.8829778338817463,0.8915600721893036,0.8440377961061861 "
+    "--look casing=0.31024580026396176,0.6699398305333759,0.7651997921903265 "
+    "--look leaf=0.8357470957260982,0.6090767911571274,0.22467853723282696 "
+    "--look handle=0.19536082143720723,0.2560667795105758,0.6317957017401238 --noise depth_k=0.01081146114200376"
+)
+
+
+def test_a_held_push_door_is_let_go_where_the_arm_reaches_its_limit_outside_the_leafs_swing(capsys):
+    out = _run_cli(capsys, REACH_PUSH)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["passed_through"] is True and out["base_contact_ticks"] == 0
+    assert out["peak_force_n"] <= 60.0  # the hold read 59 N and rising when the arm ran out of reach
+
+
 @pytest.mark.parametrize("angle", [0.0, 0.4, 0.65])
 def test_the_lever_rest_pose_turns_the_hand_about_the_spindle_until_the_bar_is_level(angle):
     """A push door open 95 deg, the hand on its lever pressed ``angle`` rad (as Unlatch turns

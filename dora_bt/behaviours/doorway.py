@@ -227,6 +227,8 @@ class PassThrough(RobotBehaviour):
     WATCH_MOVED = 0.01  # m the face may move away from the hand in that time and count as staying
     WATCH_FAR = 0.25  # m beyond WATCH_BACKOFF: a first depth farther than this is not the face let go of
     HOME_MARGIN = 0.15  # m
+    REACH_ERROR = 0.01  # m the hand lags a push door's hold: the arm at its reach (a hold lags 0.1-0.6 cm)
+    REACH_CLEAR = 0.05  # m outside the leaf's swing the base must stand to let go there, short of ``margin``
     MAX_BACK = 1.0  # m the base backs away at most before the arm folds
     BACK_LOOK = 0.15  # m behind the base's rear edge the map must be free to back on
     TUCK_HAND = (0.4, 0.0, 1.55)  # m, base frame: the hand over the arm's base, the links folded over the base
@@ -512,17 +514,18 @@ class PassThrough(RobotBehaviour):
         self._start_widening()
         return Status.RUNNING
 
+    def _hinge_to_footprint(self, odom) -> float:
+        """The hinge's distance (m) to the base's footprint, from odometry (0 inside it)."""
+        c, s = math.cos(odom.yaw), math.sin(odom.yaw)
+        rel = self.hinge - odom.xy
+        local = np.abs([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])  # the hinge in the base's frame
+        return float(np.linalg.norm(np.maximum(local - [self.base_length / 2, self.base_width / 2], 0.0)))
+
     def _base_outside_swing(self) -> bool:
         """Whether the base's footprint, from odometry, lies outside the leaf's swing (the disc
         of the door's width about the hinge) by ``HOME_MARGIN``: a leaf let go that closes then
         closes clear of the base."""
-        odom = self.robot.odometry()
-        c, s = math.cos(odom.yaw), math.sin(odom.yaw)
-        rel = self.hinge - odom.xy
-        local = np.abs([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])  # the hinge in the base's frame
-        # the hinge's distance to the footprint (0 inside it)
-        nearest = float(np.linalg.norm(np.maximum(local - [self.base_length / 2, self.base_width / 2], 0.0)))
-        return nearest > self.width + self.HOME_MARGIN
+        return self._hinge_to_footprint(self.robot.odometry()) > self.width + self.HOME_MARGIN
 
     def _update_releasing(self) -> Status:
         result = self._ended(self._release, "letting go of the handle")
@@ -728,6 +731,16 @@ class PassThrough(RobotBehaviour):
             return self._fail(f"force limit while holding the door: |F| = {self._hold.tripped:.0f} N > "
                               f"{self.force_limit:.0f} N; let go")
         error = float(np.linalg.norm(self.robot.hand_pose()[:3, 3] - self._hold.T[:3, 3]))
+        clear = self._hinge_to_footprint(odom) - self.width  # m the base stands outside the leaf's swing
+        past = self._s(odom.xy) >= self.past + self.base_length / 2  # the footprint ``past`` beyond the plane
+        if error > self.REACH_ERROR and clear > self.REACH_CLEAR and past:
+            # The arm at its reach (the hand lags its hold) short of the goal, the base already
+            # past the plane and outside the leaf's swing, if by less than ``margin``: let go
+            # here. (A 0.71 m push leaf, open_and_pass seed 109/18: the elbow straightened 5 cm
+            # short of the goal, the hand fell 2.4 cm behind and the hold tripped the force limit
+            # at 81 N, the base's footprint 6.5 cm outside the swing.)
+            return self._let_go_of_door(odom, f"the arm at its reach (the hand {error * 100:.1f} cm off its hold), "
+                                              f"the base {clear * 100:.0f} cm outside the leaf's swing")
         if error > self.max_hand_error:
             self.robot.run_hand_controller(None)
             self.robot.command_gripper(GRIPPER_OPEN)
@@ -745,11 +758,16 @@ class PassThrough(RobotBehaviour):
         s = self._s(odom.xy)
         self.feedback_message = f"holding the door, {self._goal_s() - s:.2f} m to go"
         if done or s >= self._goal_s() - 0.03:
-            self.robot.command_base(0.0, 0.0)
-            self._release = skills.Release(backoff=0.15)
-            self._release.start(self.robot)
-            self._phase = "clearing"
-            self.event(f"out of the leaf's swing ({s:.2f} m past the plane): letting go of the door")
+            return self._let_go_of_door(odom, "out of the leaf's swing")
+        return Status.RUNNING
+
+    def _let_go_of_door(self, odom, why: str) -> Status:
+        """The base stops and the hand lets go of the held door (then :meth:`_update_clearing`)."""
+        self.robot.command_base(0.0, 0.0)
+        self._release = skills.Release(backoff=0.15)
+        self._release.start(self.robot)
+        self._phase = "clearing"
+        self.event(f"{why} ({self._s(odom.xy):.2f} m past the plane): letting go of the door")
         return Status.RUNNING
 
     def _update_clearing(self) -> Status:

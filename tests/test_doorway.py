@@ -216,15 +216,26 @@ def test_the_hold_turns_about_the_hinge_at_its_rate_and_stops_where_the_leaf_res
     hold.across = np.array([0.0, 1.0, 0.0])
     hold.turn(np.array([0.0, 0.0, 1.0]), np.deg2rad(10.0), np.deg2rad(8.0))
     hold.update(0.0, T, _wrench([0.0, 0.0, 0.0]), 0.01)  # the tare
-    for _ in range(100):  # 1 s at 8 deg/s
+    angles = [0.0]
+    for _ in range(100):  # 1 s
         goal, _ = hold.update(0.0, T, _wrench([0.0, 0.0, 0.0]), 0.01)
-    assert np.rad2deg(np.arctan2(goal[1, 3], goal[0, 3])) == pytest.approx(8.0, abs=1e-6)
+        angles.append(np.rad2deg(np.arctan2(goal[1, 3], goal[0, 3])))
+    rates = np.diff(angles) / 0.01  # deg/s
+    assert rates[0] < 0.2  # from rest: a heavy leaf started at 8 deg/s read 40 N of inertia
+    assert rates.max() == pytest.approx(8.0, abs=1e-6) and np.all(np.diff(rates[:70]) >= -1e-9)  # up to the rate
+    # 1 s: 0.75 s up to 8 deg/s (3 deg), 0.25 s at it (2 deg)
+    assert angles[-1] == pytest.approx(5.0, abs=0.1)
     assert np.linalg.norm(goal[:2, 3]) == pytest.approx(0.9)  # on the arc, not the chord
-    np.testing.assert_allclose(hold.across, [-np.sin(np.deg2rad(8.0)), np.cos(np.deg2rad(8.0)), 0.0], atol=1e-9)
-    for _ in range(100):
+    np.testing.assert_allclose(hold.across, [-np.sin(np.deg2rad(angles[-1])), np.cos(np.deg2rad(angles[-1])), 0.0],
+                               atol=1e-9)
+    for _ in range(150):
         goal, _ = hold.update(0.0, T, _wrench([0.0, 0.0, 0.0]), 0.01)
+        angles.append(np.rad2deg(np.arctan2(goal[1, 3], goal[0, 3])))
     assert hold.sweep_left == 0.0
-    assert np.rad2deg(np.arctan2(goal[1, 3], goal[0, 3])) == pytest.approx(10.0, abs=1e-6)  # no further
+    assert angles[-1] == pytest.approx(10.0, abs=1e-6)  # no further
+    steps = np.diff(angles)
+    assert steps[steps > 1e-9][-1] < 8.0 * 0.01 * 0.2  # slowed down to stop there
+    assert 195 <= np.count_nonzero(steps > 1e-9) <= 205  # 2 s: 0.75 up, 0.5 at the rate, 0.75 down
 
     resisted = HoldDoor(T, tare_samples=1)
     resisted.turn(np.array([0.0, 0.0, 1.0]), np.deg2rad(10.0), np.deg2rad(8.0))

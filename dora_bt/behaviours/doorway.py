@@ -135,6 +135,8 @@ class HoldDoor:
         self.tripped: float | None = None  # |F| (N) when the limit tripped
         self._sweep: tuple[np.ndarray, float] | None = None  # (point on the hinge axis, rate rad/s signed)
         self.sweep_left = 0.0  # rad still to turn
+        self.sweep_ramp_s = 0.75  # s the turn takes to reach its rate from rest, and to stop from it
+        self._sweep_w = 0.0  # rad/s the turn goes at now
         self.sweep_force = 40.0  # N: the turn stops at this hand force
         self.sweep_stopped: float | None = None  # |F| (N) when it stopped the turn
 
@@ -145,13 +147,22 @@ class HoldDoor:
         ``sweep_force`` (the leaf's stop, a wall behind it: without that check, aimed at an
         angle read 6 deg low, some 111 deg, past the simulated doors' 110 deg stop, 8 of 8
         traced holds tripped the 80 N limit. Turned by a MoveHand instead, the hand force
-        reached 174 N; that was not traced)."""
+        reached 174 N; that was not traced). The rate is reached from rest, and left to stop,
+        over ``sweep_ramp_s``: started at its rate, a 54 kg leaf's inertia read 40 N at the
+        hand within 0.1 s, and the turn stopped as though the leaf had met its stop
+        (open_and_pass seed 103/35; at 95 deg, the base then passed the hand and the arm lost
+        it)."""
         self._sweep = (np.asarray(hinge_point, dtype=float).copy(), math.copysign(abs(rate), angle))
         self.sweep_left = abs(float(angle))
+        self._sweep_w = 0.0
 
     def _turn_step(self, dt: float) -> None:
         point, rate = self._sweep
-        step = math.copysign(min(abs(rate) * dt, self.sweep_left), rate)
+        accel = abs(rate) / self.sweep_ramp_s
+        # Trapezoidal: up at accel from rest, at the rate, down at accel to stop where it ends.
+        w = min(abs(rate), self._sweep_w + accel * dt, math.sqrt(2.0 * accel * self.sweep_left))
+        self._sweep_w = w = max(w, accel * dt)
+        step = math.copysign(min(w * dt, self.sweep_left), rate)
         self.sweep_left -= abs(step)
         R = _rotation(_Z, step)
         self.T[:3, :3] = R @ self.T[:3, :3]

@@ -315,6 +315,31 @@ def test_a_held_push_door_is_let_go_where_the_arm_reaches_its_limit_outside_the_
     assert out["peak_force_n"] <= 60.0  # the hold read 59 N and rising when the arm ran out of reach
 
 
+# open_and_pass campaign seed 103, episode 35: a 54 kg push leaf with a closer, 38 N m s/rad of
+# damping and 6.5 N m of friction. Turned wider at 8 deg/s from rest, its inertia read 40 N at
+# the hand within 0.1 s, the turn stopped at 95 deg as though the leaf had met its stop, and the
+# arm lost the handle as the base passed it. Started from rest, the turn takes it to 104 deg.
+HEAVY_PUSH = (
+    "--scene random --seed 811850464 --start=3.4167237951652294,0.7959744575691325,-1.391676814629136 "
+    "--door width=0.7465547076550917 --door height=2.0404611838927473 --door thickness=0.05679925420276388 "
+    "--door mass=54.20966222375487 --door hinge=left --door opens=push --door handle_height=0.8891954427438141 "
+    "--door handle_length=0.14445827593622362 --door damping=38.450664087872326 --door friction=6.549338590184903 "
+    "--door closer=4.118737727794516 --door latch=true --door release_angle=0.6648322159479427 "
+    "--door lever_stiffness=0.5133630509081204 --look wall=0.7437488609400641,0.774163775359089,0.8868763772483597 "
+    "--look casing=0.5421617937165099,0.37028670147334564,0.49907287902390013 "
+    "--look leaf=0.5261804137478131,0.7953212642423172,0.20478516284235815 "
+    "--look handle=0.725695582872603,0.6738626345305204,0.5872096787982363 --noise depth_k=0.012942726556076357"
+)
+
+
+def test_a_heavy_push_leaf_held_open_is_turned_wider_from_rest_and_passed(capsys):
+    out = _run_cli(capsys, HEAVY_PUSH)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["passed_through"] is True and out["base_contact_ticks"] == 0
+    assert out["max_door_angle_deg"] > 100.0  # turned wider, not held where the opening left it
+    assert out["peak_force_n"] <= 80.0
+
+
 @pytest.mark.parametrize("angle", [0.0, 0.4, 0.65])
 def test_the_lever_rest_pose_turns_the_hand_about_the_spindle_until_the_bar_is_level(angle):
     """A push door open 95 deg, the hand on its lever pressed ``angle`` rad (as Unlatch turns

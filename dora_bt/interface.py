@@ -205,7 +205,8 @@ class HandController(Protocol):
     ``update`` gets the robot's measurements (hand pose from kinematics, the wrench) and
     returns the hand pose target (4x4, world) and whether the base may move with the arm
     (whole-body IK). A controller with ``avoid_collisions = True`` also has the arm-only
-    IK keep the arm's links off the door leaves (whole-body IK always does)."""
+    IK keep the arm's links off the door leaves (whole-body IK always does) and off the
+    doorways' walls and casings, or off the leaves alone with ``avoid_frames = False``."""
 
     def update(self, t: float, T_world_hand: np.ndarray, wrench: Wrench, dt: float) -> tuple[np.ndarray, bool]: ...
 

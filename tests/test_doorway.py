@@ -340,6 +340,31 @@ def test_a_heavy_push_leaf_held_open_is_turned_wider_from_rest_and_passed(capsys
     assert out["peak_force_n"] <= 80.0
 
 
+# open_and_pass campaign seed 113, episode 3: a 0.73 m, 50 kg push door with a closer, held while
+# the base passes. Past the hand the arm swung its shoulder through a singularity; the arm-only
+# IK's rows for the casing stopped the forearm 2 cm off it, the hand was wrenched on the lever and
+# the hold tripped at 86 N (a peak of 89.8 N: over the 88 N a campaign counts as an excess).
+# HoldDoor keeps the arm off the leaf alone; the arm swings past touching nothing but the lever.
+CASING_PUSH = (
+    "--scene random --seed 3324872545 --start=2.884112224007254,-0.9856061166316041,0.11038242075531768 "
+    "--door width=0.7280507103031748 --door height=2.2622492911146366 --door thickness=0.04919747274614328 "
+    "--door mass=50.14256596739536 --door hinge=right --door opens=push --door handle_height=1.0307419674057183 "
+    "--door handle_length=0.16192089174722107 --door damping=23.189847729885333 --door friction=1.550092811876922 "
+    "--door closer=2.964349122822217 --door latch=true --door release_angle=0.49533426170782147 "
+    "--door lever_stiffness=4.166187021076507 --look wall=0.8838018294522563,0.8124229317157728,0.7730749029543115 "
+    "--look casing=0.6980637207473734,0.6784025269060304,0.9687052111149461 "
+    "--look leaf=0.42169335864432056,0.40344141833469616,0.5526309118666304 "
+    "--look handle=0.12184168992249761,0.6563362710157268,0.7878099711886961 --noise depth_k=0.012266491381894626"
+)
+
+
+def test_a_held_push_leaf_is_passed_with_the_arm_kept_off_the_leaf_but_not_the_casing(capsys):
+    out = _run_cli(capsys, CASING_PUSH)
+    assert out["status"] == "SUCCESS", out["reason"]
+    assert out["passed_through"] is True and out["base_contact_ticks"] == 0
+    assert out["peak_force_n"] <= 60.0
+
+
 @pytest.mark.parametrize("angle", [0.0, 0.4, 0.65])
 def test_the_lever_rest_pose_turns_the_hand_about_the_spindle_until_the_bar_is_level(angle):
     """A push door open 95 deg, the hand on its lever pressed ``angle`` rad (as Unlatch turns

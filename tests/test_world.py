@@ -390,6 +390,32 @@ def test_ik_solves_the_qp_mink_solves():
     w.close()
 
 
+def test_a_hand_controller_that_leaves_the_frames_out_has_the_arm_avoid_the_leaves_alone():
+    from dora_bt.world.sim import _avoid_of
+
+    w = World(build_scene("workshop"), noise=SensorNoise.off())
+    ik = w.ik
+    def others(limit):  # the geoms the arm's links are kept off
+        geoms = {int(g) for pair in limit.geom_id_pairs for g in pair}
+        return {g for g in geoms if not w.model.body(w.model.geom_bodyid[g]).name.startswith("ur_")}, \
+            len(limit.geom_id_pairs)
+
+    (leaves, n_leaves), (both, n_both) = others(ik.arm_leaf_limit), others(ik.arm_collision_limit)
+    leaf_geoms = {int(w.model.geom("door0_leaf").id)}
+    assert leaves == leaf_geoms and leaf_geoms < both and n_leaves < n_both  # the walls and casings left out
+    assert ik._arm_limit(True) is ik.arm_collision_limit and ik._arm_limit("leaves") is ik.arm_leaf_limit
+    assert ik._arm_limit(False) is None
+
+    class Avoids:
+        avoid_collisions = True
+
+    class LeavesAlone(Avoids):
+        avoid_frames = False
+
+    assert _avoid_of(Avoids()) is True and _avoid_of(LeavesAlone()) == "leaves" and _avoid_of(object()) is False
+    w.close()
+
+
 def test_depth_noise_is_its_numpy_formula():
     """_noisy_depth does its elementwise passes with cv2: bit for bit the numpy formula
     (sigma = k z^2, edges dropped, range cut) with the same random draws."""

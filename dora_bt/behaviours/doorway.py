@@ -18,8 +18,11 @@ thick) and the latch jamb, heading along ``u``.
   drives through, so a closer cannot swing the leaf onto the base. The hold first turns the
   leaf to ``WIDE_DEG`` by its lever, the base still (at the opening's 96 deg, 10 of 79 random
   push doors failed the hold as the base passed the hand; at 104 deg, 2 did, one of them held
-  at 96 deg). The hand lets go once the whole base is out of the leaf's swing (the disc of the
-  door's width about the hinge, plus ``margin``); the leaf may then close behind the robot.
+  at 96 deg; the turn starts from rest, :meth:`HoldDoor.turn`). The hand lets go once the whole
+  base is out of the leaf's swing (the disc of the door's width about the hinge, plus
+  ``margin``), or once it is past the plane and ``REACH_CLEAR`` outside the swing where the arm
+  reaches its limit first (the hand ``REACH_ERROR`` behind its hold); the leaf may then close
+  behind the robot.
   Otherwise the hand turns the lever back up to its rest (about the spindle, until the bar is
   level: opened round a pressed lever, the fingers had nothing to close on again), lets go,
   backs off and watches the leaf as a pull door's. A leaf that swings shut comes towards the
@@ -117,6 +120,10 @@ class HoldDoor:
     the leaf: ``avoid_collisions`` answers those; the give alone was not measured.)"""
 
     avoid_collisions = True  # the arm-only IK keeps the arm's links off the leaf the base passes
+    # but not off the casing: as the base passed a narrow push leaf's hand, the arm swung its
+    # shoulder past a singularity, the casing's rows stopped the forearm 2 cm off it, and the
+    # hand was wrenched on the lever (86 N; open_and_pass seed 113, episode 3).
+    avoid_frames = False
 
     def __init__(self, T_hold: np.ndarray, gain: float = 0.001, cutoff_hz: float = 5.0, tare_samples: int = 10,
                  max_give: float = 0.2, robot=None, force_limit: float = math.inf):

@@ -178,7 +178,7 @@ class ArmIK:
         velocities = dict(zip(ARM_JOINTS, limits.velocity))
         velocities.update({BASE_JOINTS[0]: MAX_BASE_SPEED, BASE_JOINTS[1]: MAX_BASE_SPEED, BASE_JOINTS[2]: MAX_BASE_YAW_RATE})
         self.limits = [mink.ConfigurationLimit(model), mink.VelocityLimit(model, velocities)]
-        self.collision_limit = self.arm_collision_limit = None
+        self.collision_limit = self.arm_collision_limit = self.arm_leaf_limit = None
         if door_geoms and arm_geoms:
             # The base's hull against the leaf too: a whole-body base is free to drive into
             # the swing of a pulled leaf (it met the leaf at 94 deg, 120 N). Not against the
@@ -200,6 +200,17 @@ class ArmIK:
             self.arm_collision_limit = mink.CollisionAvoidanceLimit(
                 model,
                 geom_pairs=[(list(arm_geoms), list(door_geoms) + list(frame_geoms))],
+                minimum_distance_from_collisions=0.02,
+                collision_detection_distance=0.15,
+            )
+            # solve(avoid="leaves"): the leaves only. Holding a narrow push door's leaf while the
+            # base passed, the arm swung its shoulder past a singularity; the casing's rows
+            # stopped the forearm 2 cm off it, and the hand was wrenched on the lever (86 N,
+            # open_and_pass seed 113, episode 3). Without them the arm swung past, touching
+            # nothing but the lever.
+            self.arm_leaf_limit = mink.CollisionAvoidanceLimit(
+                model,
+                geom_pairs=[(list(arm_geoms), list(door_geoms))],
                 minimum_distance_from_collisions=0.02,
                 collision_detection_distance=0.15,
             )
@@ -257,8 +268,13 @@ class ArmIK:
             self._whole_body_since = since.copy()
             self.posture_task.set_target(since)
 
+    def _arm_limit(self, avoid: bool | str):
+        """The arm-only collision limit for ``avoid``: True, the leaves and the doorways'
+        walls and casings; ``"leaves"``, the leaves alone; False, none."""
+        return self.arm_leaf_limit if avoid == "leaves" else self.arm_collision_limit if avoid else None
+
     def solve(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool,
-              avoid: bool = False) -> np.ndarray:
+              avoid: bool | str = False) -> np.ndarray:
         """Joint velocity (nv,) that moves the hand towards ``T_world_hand`` over ``dt`` s.
 
         The QP of :meth:`solve_mink` on the moving dofs only (module docstring):
@@ -267,7 +283,8 @@ class ArmIK:
         Jacobians ``W`` and errors ``e`` (hand, posture, base damping), ``mu`` the hand
         task's Levenberg-Marquardt term; bounds ``max(-v_max dt, -g (q - q_min)) <= x
         <= min(v_max dt, g (q_max - q))`` (g = 0.95); collision rows ``G x <= h`` (whole
-        body: arm and base against the leaves; arm only with ``avoid``: the arm's links);
+        body: arm and base against the leaves; arm only with ``avoid``: the arm's links,
+        :meth:`_arm_limit`);
         whole body: the no-sideways row ``a x = 0``."""
         q = self._clip(q)
         cfg = self.configuration
@@ -292,7 +309,7 @@ class ArmIK:
         lower = np.maximum(v_lower, -gain * (qd - qp.q_min))
         rows, row_upper = [], []
         n_collision = 0
-        limit = self.collision_limit if whole_body else self.arm_collision_limit if avoid else None
+        limit = self.collision_limit if whole_body else self._arm_limit(avoid)
         if limit is not None:
             G, h = limit.compute_qp_inequalities(cfg, dt) if whole_body else _arm_collision_rows(limit, cfg)
             active = np.isfinite(h)  # the pairs out of range give no row
@@ -336,7 +353,7 @@ class ArmIK:
         self.hand_task.transform_target_to_world = mink.SE3(wxyz_xyz=wxyz_xyz)
 
     def solve_mink(self, q: np.ndarray, T_world_hand: np.ndarray, dt: float, whole_body: bool,
-                   avoid: bool = False) -> np.ndarray:
+                   avoid: bool | str = False) -> np.ndarray:
         """:meth:`solve` as :func:`mink.solve_ik` poses and solves it, on all ``nv`` dofs
         with the frozen ones held by equality rows (the reference the tests compare with)."""
         q = self._clip(q)
@@ -350,8 +367,8 @@ class ArmIK:
             tasks.append(self._base_damping)
             if self.collision_limit is not None:
                 limits.append(self.collision_limit)
-        elif avoid and self.arm_collision_limit is not None:
-            limits.append(_ArmAvoidLimit(self.arm_collision_limit))
+        elif self._arm_limit(avoid) is not None:
+            limits.append(_ArmAvoidLimit(self._arm_limit(avoid)))
         return mink.solve_ik(
             self.configuration,
             tasks,

@@ -393,7 +393,7 @@ class World:
                 # Arm only on a moving base (following a door, coasting to a stop): solve for
                 # where the base will be at the end of this step, not where it was.
                 q[self._base_qpos] += self.data.qvel[self._base_dof] * dt
-            avoid = bool(getattr(self._controller, "avoid_collisions", False)) if self._controller is not None else self._avoid
+            avoid = _avoid_of(self._controller) if self._controller is not None else self._avoid
             v = self.ik.solve(q, setpoint, dt, self._whole_body, avoid=avoid)
             v_arm = v[self._arm_dofs]
             self._ik_idle = float(np.max(np.abs(v_arm))) < 1e-4  # rad/s: a 1 microradian step
@@ -536,6 +536,14 @@ class World:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _avoid_of(controller) -> bool | str:
+    """The arm-only IK's ``avoid`` for a hand controller: its ``avoid_collisions``, the
+    leaves alone where its ``avoid_frames`` is False (:class:`dora_bt.interface.HandController`)."""
+    if not getattr(controller, "avoid_collisions", False):
+        return False
+    return True if getattr(controller, "avoid_frames", True) else "leaves"
 
 
 def _approach(T_from: np.ndarray, T_to: np.ndarray, max_step: float, max_turn: float) -> np.ndarray:

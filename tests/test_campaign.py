@@ -14,6 +14,7 @@ import sqlite3
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -165,6 +166,20 @@ def test_wilson_interval_and_reason_normalisation():
     assert not as_expected(WheelSlip.expected, {"status": "FAILURE", "reason": "Grasp: timed out after 4.0 s"})
 
 
+def test_a_door_is_told_by_whether_its_leaf_let_go_at_90_deg_closes_by_itself():
+    from dora_bt.campaign.report import door_closing
+
+    def row(**door):
+        return {"params": {"door": door}, "outcome": None}
+
+    assert door_closing(row(closer=4.0, friction=6.0)).startswith("closes by itself")  # 6.3 N m > 6 N m
+    assert door_closing(row(closer=3.0, friction=6.0)).startswith("stays open")  # 4.7 N m < 6 N m
+    assert door_closing(row(closer=0.0, friction=6.0)) == "no closer"
+    assert door_closing(row(closer=4.0)) is None  # the friction not drawn
+    assert door_closing({"params": {"door": {"closer": 4.0, "friction": 1.0}},
+                         "outcome": json.dumps({"target_kind": "drawer"})}) is None
+
+
 # -- a campaign ---------------------------------------------------------------------------------
 
 
@@ -244,6 +259,8 @@ def test_the_report_shows_the_store_in_a_real_browser(small):
                                            "e.querySelector('.status').innerText])")
         kinds = page.eval_on_selector_all("#by-kind tr[data-kind]", "els => els.map(e => [e.dataset.kind, "
                                           "e.querySelector('.episodes').innerText, e.querySelector('.succeeded').innerText])")
+        closing = page.eval_on_selector_all("#by-closer tr[data-closing]", "els => els.map(e => [e.dataset.closing, "
+                                            "e.querySelector('.episodes').innerText])")
         browser.close()
     assert len(images) >= 5  # door kinds, failure reasons, success against each randomized parameter
     assert all(complete and width > 0 for _src, complete, width in images), images
@@ -258,6 +275,14 @@ def test_the_report_shows_the_store_in_a_real_browser(small):
         k[0] += 1
         k[1] += r["status"] == "SUCCESS"
     assert {kind: [int(n), int(s)] for kind, n, s in kinds} == expected
+    by_closer = Counter()
+    for r in store.values():
+        door = json.loads(r["params"])["door"]
+        by_closer["no closer" if door["closer"] == 0 else "closes" if door["closer"] * 1.5708 > door["friction"]
+                  else "stays"] += 1
+    assert sum(int(n) for _, n in closing) == 20
+    assert {c.split()[0]: int(n) for c, n in closing} == {"closes": by_closer["closes"], "stays": by_closer["stays"]} \
+        | ({"no": by_closer["no closer"]} if by_closer["no closer"] else {})
 
 
 def test_ray_gives_the_local_pools_results(small, tmp_path):

@@ -83,6 +83,22 @@ def door_kind(row: dict) -> str:
     return "door" if kind == "door" else "from the scene"
 
 
+def door_closing(row: dict) -> str | None:
+    """Whether the drawn door's leaf, let go 90 deg open, closes by itself: its closer's
+    torque there (``closer`` x pi/2) against its hinge's friction, from the drawn spec (the
+    simulator's parameters: scoring only). None where the campaign drew no closer and
+    friction, or the target is not a door."""
+    door = row["params"].get("door", {})
+    if door_kind(row) in FRONT_KINDS or not isinstance(door.get("closer"), (int, float)) \
+            or not isinstance(door.get("friction"), (int, float)):
+        return None
+    if door["closer"] <= 0.0:
+        return "no closer"
+    if door["closer"] * math.pi / 2 > door["friction"]:
+        return "closes by itself (closer beats friction)"
+    return "stays open (friction holds it against the closer)"
+
+
 def _outcome(row: dict) -> dict:
     """The row's whole outcome as a dict (stored as JSON text; {} where there is none)."""
     outcome = row.get("outcome")
@@ -397,6 +413,19 @@ def write_report(out: Path, rows: list[dict], spec, summary: dict, sessions: lis
         body.append(f'<tr data-kind="{_e(kind)}"><td>{_e(kind)}</td>{_rate_cells(k, n)}</tr>')
     body.append("</table>")
     body.append(figures("kind"))
+    closing = defaultdict(lambda: [0, 0])
+    for r in rows:
+        if (c := door_closing(r)) is not None:
+            closing[c][0] += r["status"] == SUCCESS
+            closing[c][1] += 1
+    if closing:
+        body.append("<h2>By closer</h2><p class=\"muted\">Whether the door's leaf, let go 90 deg open, closes by "
+                    "itself: the closer's torque there (closer x pi/2) against the hinge's friction, from the drawn "
+                    "spec.</p><table id=\"by-closer\"><tr><th>the leaf let go at 90 deg</th><th>episodes</th>"
+                    "<th>SUCCESS</th><th>rate</th><th>95% Wilson</th></tr>")
+        for c, (k, n) in sorted(closing.items()):
+            body.append(f'<tr data-closing="{_e(c)}"><td>{_e(c)}</td>{_rate_cells(k, n)}</tr>')
+        body.append("</table>")
     body.append("<h2>By fault</h2><p class=\"muted\"><i>as expected</i>: SUCCESS where the fault expects a recovery, "
                 "or FAILURE with a reason that names what the fault's expected outcome names.</p>"
                 "<table id=\"by-fault\"><tr><th>fault</th><th>expected</th><th>episodes</th>"

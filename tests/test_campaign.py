@@ -175,6 +175,7 @@ def test_a_door_is_told_by_whether_its_leaf_let_go_at_90_deg_closes_by_itself():
     assert door_closing(row(closer=4.0, friction=6.0)).startswith("closes by itself")  # 6.3 N m > 6 N m
     assert door_closing(row(closer=3.0, friction=6.0)).startswith("stays open")  # 4.7 N m < 6 N m
     assert door_closing(row(closer=0.0, friction=6.0)) == "no closer"
+    assert door_closing(row(closer=4.0, friction=6.0, opens="pull")).startswith("pull: closes by itself")
     assert door_closing(row(closer=4.0)) is None  # the friction not drawn
     assert door_closing({"params": {"door": {"closer": 4.0, "friction": 1.0}},
                          "outcome": json.dumps({"target_kind": "drawer"})}) is None
@@ -278,11 +279,9 @@ def test_the_report_shows_the_store_in_a_real_browser(small):
     by_closer = Counter()
     for r in store.values():
         door = json.loads(r["params"])["door"]
-        by_closer["no closer" if door["closer"] == 0 else "closes" if door["closer"] * 1.5708 > door["friction"]
+        by_closer[door["opens"], "no" if door["closer"] == 0 else "closes" if door["closer"] * 1.5708 > door["friction"]
                   else "stays"] += 1
-    assert sum(int(n) for _, n in closing) == 20
-    assert {c.split()[0]: int(n) for c, n in closing} == {"closes": by_closer["closes"], "stays": by_closer["stays"]} \
-        | ({"no": by_closer["no closer"]} if by_closer["no closer"] else {})
+    assert {tuple(c.replace(":", "").split()[:2]): int(n) for c, n in closing} == by_closer
 
 
 def test_ray_gives_the_local_pools_results(small, tmp_path):

@@ -86,17 +86,19 @@ def door_kind(row: dict) -> str:
 def door_closing(row: dict) -> str | None:
     """Whether the drawn door's leaf, let go 90 deg open, closes by itself: its closer's
     torque there (``closer`` x pi/2) against its hinge's friction, from the drawn spec (the
-    simulator's parameters: scoring only). None where the campaign drew no closer and
-    friction, or the target is not a door."""
+    simulator's parameters: scoring only), after ``pull: `` or ``push: `` where the spec
+    drew that. None where the campaign drew no closer and friction, or the target is not a
+    door."""
     door = row["params"].get("door", {})
     if door_kind(row) in FRONT_KINDS or not isinstance(door.get("closer"), (int, float)) \
             or not isinstance(door.get("friction"), (int, float)):
         return None
+    opens = f"{door['opens']}: " if door.get("opens") else ""
     if door["closer"] <= 0.0:
-        return "no closer"
+        return f"{opens}no closer"
     if door["closer"] * math.pi / 2 > door["friction"]:
-        return "closes by itself (closer beats friction)"
-    return "stays open (friction holds it against the closer)"
+        return f"{opens}closes by itself (closer beats friction)"
+    return f"{opens}stays open (friction holds it against the closer)"
 
 
 def _outcome(row: dict) -> dict:

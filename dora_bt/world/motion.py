@@ -17,8 +17,8 @@ with daqp at the control rate (100 Hz). Two modes:
   of the orientation cost (see :meth:`ArmIK._switch_posture`).
 
 Arm only, on request (``avoid``), the arm's links keep off the leaves and the doorways'
-frames by rows bounded per tick as a displacement (:func:`_arm_collision_rows`), not by
-mink's CollisionAvoidanceLimit bound.
+frames (or the leaves alone: ``avoid="leaves"``) by rows bounded per tick as a displacement
+(:func:`_arm_collision_rows`), not by mink's CollisionAvoidanceLimit bound.
 """
 
 from __future__ import annotations

@@ -156,6 +156,35 @@ def test_a_first_depth_far_beyond_the_face_let_go_of_ends_the_watch_at_once(push
     assert node._update_watching() == Status.RUNNING
 
 
+@pytest.mark.parametrize("rate, room, fails", [(0.003, 0.05, True), (0.003, 0.12, False), (0.0005, 0.05, False)])
+def test_a_pull_leaf_that_creeps_shut_faster_than_the_room_beside_the_base_allows_fails(rate, room, fails):
+    """A leaf whose closer beats its friction by little creeps shut (2.7-4.4 mm/s: two 0.72 m
+    leaves touched the base as it passed, open_and_pass seed 119, episodes 0 and 38). Over the
+    ``PASS_S`` the pass takes, the creep must stay within the room beside the base."""
+    from dora_bt.behaviours.base import Status
+    from dora_bt.behaviours.doorway import PassThrough
+
+    class Robot(_Clock):
+        def odometry(self):
+            raise AssertionError("passed: the node went on to drive through")
+
+    node = PassThrough.__new__(PassThrough)
+    node.robot, node.push, node.events, node.lateral_room = Robot(), False, [], room
+    node.robot.command_base = lambda v, w: None
+    node._watch, node._t_watch, node._phase = [], 0.0, "watching"
+    node._face_depth = lambda: PassThrough.WATCH_BACKOFF + 0.07 + rate * node.robot.time  # moving away: closing
+    status = Status.RUNNING
+    try:
+        while status == Status.RUNNING:
+            node.robot.time += 0.05
+            status = node._update_watching()
+    except AssertionError:
+        assert not fails
+        return
+    assert fails and status == Status.FAILURE
+    assert "creeps shut" in node._error and f"{rate * 1000:.1f} mm/s" in node._error
+
+
 # open_and_pass campaign seed 79, episode 32: a pull door whose hinge's friction (7.3 N m) holds
 # it against its closer (6.8 N m at 90 deg), read as pulling the lever 3 N towards closing, and held
 # open. Near the wrist's bias, with the base outside the leaf's swing, it is now let go and watched.

@@ -244,6 +244,7 @@ class PassThrough(RobotBehaviour):
     WATCH_S = 1.5  # s the leaf is watched after letting go
     WATCH_MOVED = 0.01  # m the face may move away from the hand in that time and count as staying
     WATCH_FAR = 0.25  # m beyond WATCH_BACKOFF: a first depth farther than this is not the face let go of
+    PASS_S = 30.0  # s from a pull leaf's watch until the base is past its free edge (26 s on the two traced)
     HOME_MARGIN = 0.15  # m
     REACH_ERROR = 0.01  # m the hand lags a push door's hold: the arm at its reach (a hold lags 0.1-0.6 cm)
     REACH_CLEAR = 0.05  # m outside the leaf's swing the base must stand to let go there, short of ``margin``
@@ -599,6 +600,17 @@ class PassThrough(RobotBehaviour):
         if len(self._watch) < 3:
             return self._fail("cannot see the leaf from the hand after letting go (no depth)")
         moved = self._watch[-1][1] - float(np.median([v for _, v in self._watch[:3]]))
+        # m/s towards closing, from the first three depths' median (the second's time) to the last
+        creep = closing * moved / max(self._watch[-1][0] - self._watch[1][0], 1e-3)
+        if not self.push and creep * self.PASS_S > self.lateral_room:
+            # A pull leaf whose closer beats its friction by little creeps shut, slowly, and stops
+            # where they balance, which can be inside the base's way: two 0.72 m leaves that moved
+            # 4 and 7 mm in the watch touched the base as it passed (open_and_pass seed 119,
+            # episodes 38 and 0). Of 58 other pull leaves passed on seeds 109-119, none moved more
+            # than 4 mm, and none with less room than that creep asks for.
+            return self._fail(f"the leaf creeps shut when let go ({creep * 1000:.1f} mm/s): in the "
+                              f"{self.PASS_S:.0f} s the pass takes it would close {creep * self.PASS_S * 100:.0f} cm, "
+                              f"more than the {self.lateral_room * 100:.0f} cm beside the base in the doorway")
         self.event(f"the leaf stays open when let go (moved {moved * 1000:+.0f} mm in {self.WATCH_S:.1f} s): "
                    f"driving through the doorway")
         # The arm's way home swept the space in front of the base, where the leaf stands (it

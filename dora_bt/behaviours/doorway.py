@@ -606,8 +606,8 @@ class PassThrough(RobotBehaviour):
             # A pull leaf whose closer beats its friction by little creeps shut, slowly, and stops
             # where they balance, which can be inside the base's way: two 0.72 m leaves that moved
             # 4 and 7 mm in the watch touched the base as it passed (open_and_pass seed 119,
-            # episodes 38 and 0). Of 58 other pull leaves passed on seeds 109-119, none moved more
-            # than 4 mm, and none with less room than that creep asks for.
+            # episodes 38 and 0). Of the 61 other pull leaves passed on seeds 109-119, none moved
+            # more than 4 mm, and none had less room than its creep asks for.
             return self._fail(f"the leaf creeps shut when let go ({creep * 1000:.1f} mm/s): in the "
                               f"{self.PASS_S:.0f} s the pass takes it would close {creep * self.PASS_S * 100:.0f} cm, "
                               f"more than the {self.lateral_room * 100:.0f} cm beside the base in the doorway")

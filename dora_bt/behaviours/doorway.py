@@ -761,8 +761,9 @@ class PassThrough(RobotBehaviour):
             return self._fail(f"force limit while holding the door: |F| = {self._hold.tripped:.0f} N > "
                               f"{self.force_limit:.0f} N; let go")
         error = float(np.linalg.norm(self.robot.hand_pose()[:3, 3] - self._hold.T[:3, 3]))
+        s = self._s(odom.xy)
         clear = self._hinge_to_footprint(odom) - self.width  # m the base stands outside the leaf's swing
-        past = self._s(odom.xy) >= self.past + self.base_length / 2  # the footprint ``past`` beyond the plane
+        past = s >= self.past + self.base_length / 2  # the footprint ``past`` beyond the plane
         if error > self.REACH_ERROR and clear > self.REACH_CLEAR and past:
             # The arm at its reach (the hand lags its hold) short of the goal, the base already
             # past the plane and outside the leaf's swing, if by less than ``margin``: let go
@@ -775,7 +776,7 @@ class PassThrough(RobotBehaviour):
             self.robot.run_hand_controller(None)
             self.robot.command_gripper(GRIPPER_OPEN)
             return self._fail(f"the arm cannot hold the door from here: the hand is {error * 100:.0f} cm off the "
-                              f"handle {self._s(odom.xy):.2f} m past the plane")
+                              f"handle {s:.2f} m past the plane")
         if self._hold.sweep_left > 0.0:
             self.robot.command_base(0.0, 0.0)
             self.feedback_message = f"turning the leaf wider, {math.degrees(self._hold.sweep_left):.0f} deg to go"
@@ -785,7 +786,6 @@ class PassThrough(RobotBehaviour):
             self._hold.sweep_stopped = None
         v, omega, done = self._follower.command(odom)
         self.robot.command_base(v, omega)
-        s = self._s(odom.xy)
         self.feedback_message = f"holding the door, {self._goal_s() - s:.2f} m to go"
         if done or s >= self._goal_s() - 0.03:
             return self._let_go_of_door(odom, "out of the leaf's swing")

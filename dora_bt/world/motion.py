@@ -197,23 +197,18 @@ class ArmIK:
             # doorways' walls and casings (``frame_geoms``): reaching through a narrow doorway
             # for a leaf's face, the forearm and wrist pressed on the wall beside it and shoved
             # the base into the other side (ajar campaign seed 317, episode 21).
-            self.arm_collision_limit = mink.CollisionAvoidanceLimit(
-                model,
-                geom_pairs=[(list(arm_geoms), list(door_geoms) + list(frame_geoms))],
-                minimum_distance_from_collisions=0.02,
-                collision_detection_distance=0.15,
-            )
+            def arm_limit(geoms):
+                return mink.CollisionAvoidanceLimit(model, geom_pairs=[(list(arm_geoms), list(geoms))],
+                                                    minimum_distance_from_collisions=0.02,
+                                                    collision_detection_distance=0.15)
+
+            self.arm_collision_limit = arm_limit(list(door_geoms) + list(frame_geoms))
             # solve(avoid="leaves"): the leaves only. Holding a narrow push door's leaf while the
             # base passed, the arm swung its shoulder past a singularity; the casing's rows
             # stopped the forearm 2 cm off it, and the hand was wrenched on the lever (86 N,
             # open_and_pass seed 113, episode 3). Without them the arm swung past, touching
             # nothing but the lever.
-            self.arm_leaf_limit = mink.CollisionAvoidanceLimit(
-                model,
-                geom_pairs=[(list(arm_geoms), list(door_geoms))],
-                minimum_distance_from_collisions=0.02,
-                collision_detection_distance=0.15,
-            )
+            self.arm_leaf_limit = arm_limit(door_geoms)
         arm = set(_dofs(model, ARM_JOINTS))
         base = set(_dofs(model, BASE_JOINTS))
         self.arm_dofs = sorted(arm)
@@ -367,8 +362,8 @@ class ArmIK:
             tasks.append(self._base_damping)
             if self.collision_limit is not None:
                 limits.append(self.collision_limit)
-        elif self._arm_limit(avoid) is not None:
-            limits.append(_ArmAvoidLimit(self._arm_limit(avoid)))
+        elif (arm_limit := self._arm_limit(avoid)) is not None:
+            limits.append(_ArmAvoidLimit(arm_limit))
         return mink.solve_ik(
             self.configuration,
             tasks,

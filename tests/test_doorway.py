@@ -148,12 +148,35 @@ def test_a_first_depth_far_beyond_the_face_let_go_of_ends_the_watch_at_once(push
     node.robot.command_base = lambda v, w: None
     node._watch, node._t_watch, node._phase = [], 0.0, "watching"
     node._face_depth = lambda: 4.9  # the wall beyond, not the face 0.3 m off the hand
+    node._base_outside_swing = lambda: False  # (outside it, a pull leaf is caught from its doorway face)
     node.robot.time = 0.05
     assert node._update_watching() == Status.FAILURE
     assert ("swings shut" if not push else "moves away") in node._error
     node._phase, node._watch = "watching", []
     node._face_depth = lambda: PassThrough.WATCH_BACKOFF + 0.07  # the face, where it was let go
     assert node._update_watching() == Status.RUNNING
+
+
+def test_a_pull_leaf_that_swings_shut_when_let_go_with_the_base_outside_its_swing_is_caught_from_its_face():
+    from dora_bt.behaviours.base import Status
+    from dora_bt.behaviours.doorway import PassThrough
+
+    for depth in (PassThrough.WATCH_BACKOFF + 0.5, None):  # swung out of the patch, or moving away
+        node = PassThrough.__new__(PassThrough)
+        node.robot, node.push, node.events, node._face = _Clock(), False, [], False
+        node.robot.command_base = lambda v, w: None
+        node._watch, node._t_watch, node._phase = [], 0.0, "watching"
+        node._base_outside_swing = lambda: True
+        node._start_settling = lambda: setattr(node, "_phase", "settling")
+        depths = iter([PassThrough.WATCH_BACKOFF + 0.01 * k for k in range(40)])
+        node._face_depth = (lambda: depth) if depth is not None else (lambda: next(depths))
+        status = Status.RUNNING
+        while status == Status.RUNNING and node._phase == "watching":
+            node.robot.time += 0.05
+            status = node._update_watching()
+        assert status == Status.RUNNING
+        assert node._phase == "settling" and node._face
+        assert "letting it come to rest, to catch it from its doorway face" in node.events[-1]
 
 
 @pytest.mark.parametrize("rate, room, fails", [(0.003, 0.05, True), (0.003, 0.12, False), (0.0005, 0.05, False)])

@@ -3,8 +3,9 @@
      through the doorway (PassThrough: the leaf is felt through its lever; a push door
      whose closer pulls it shut is held open by the arm until the base is out of the leaf's
      swing, one that stays open when let go is passed with nothing held; a pull door is let
-     go and watched, and passed if it stays open; one whose closer pulls it shut fails,
-     held open).
+     go and watched, and passed if it stays open; one whose closer swings it shut is let come
+     to rest, caught from behind by its doorway face, pushed back open and held while the
+     base passes, lowered behind it).
      BehaviorTree.CPP v4: BehaviorTree.CPP's own nodes (Timeout, Sequence, Fallback,
      RetryUntilSuccessful, Inverter, SubTree) and dora-bt's; attributes are ports, literals
      or {keys} of the blackboard. Timeout counts the robot's (simulated) time.

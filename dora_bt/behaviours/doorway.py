@@ -38,16 +38,17 @@ thick) and the latch jamb, heading along ``u``.
   closes by itself keeps pulling; one the hinge's friction holds has to be pushed). Over
   ``FEEL_N`` the leaf may have a closer that would swing it shut across the base's way once let
   go: with the base standing in the leaf's swing, FAILURE, naming it, with the door held open
-  (holding a pull door from its doorway face while the base passes is not implemented); with
-  the base outside it, the leaf is let go and watched all the same (one that then closes closes
-  clear of the base; leaves that read 5-6 N stayed when let go, and a 4.5 N cap held 4 such
-  leaves of 160 random doors open and failed them).
+  (from there it cannot be let go and caught from its doorway face); with the base outside it,
+  the leaf is let go and watched all the same (leaves that read 5-6 N stayed when let go, and a
+  4.5 N cap held 4 such leaves of 160 random doors open and failed them).
   Otherwise the hand turns the lever back up to its rest (as a push door's), lets go, backs
   ``WATCH_BACKOFF`` m off the face and watches it with the wrist camera for ``WATCH_S`` s (the
   median depth of a patch at the image's centre, along the hand's approach axis): a face that
-  moves ``WATCH_MOVED`` m away is a leaf swinging shut (FAILURE, naming it), and so is a first
-  depth more than ``WATCH_FAR`` beyond ``WATCH_BACKOFF`` (the leaf swung out of the patch while
-  the hand let go). A leaf that stays is passed with nothing held: the base backs straight
+  moves ``WATCH_MOVED`` m away is a leaf swinging shut, and so is a first depth more than
+  ``WATCH_FAR`` beyond ``WATCH_BACKOFF`` (the leaf swung out of the patch while the hand let
+  go). With the base outside its swing, such a leaf is let come to rest and held open from its
+  doorway face while the base passes (:class:`dora_bt.behaviours.doorface.PullFaceHold`); else
+  FAILURE, naming it. A leaf that stays is passed with nothing held: the base backs straight
   away, the hand carried with it (:class:`CarryHand`), until the hand and the folded arm's
   hand (``TUCK_HAND``) are outside the leaf's swing by ``HOME_MARGIN``; the arm folds over the
   base (its links kept off the leaf by the arm-only IK; a joint-space move home swept the leaf
@@ -75,6 +76,8 @@ from .. import skills
 from ..skills.skill import GRIPPER_OPEN
 from ..skills.target import _rotation
 from .base import RobotBehaviour, Status, parameter
+from .doorface import PullFaceHold
+from .doorface import odom_pose as _base_pose
 
 
 _Z = np.array([0.0, 0.0, 1.0])
@@ -83,15 +86,6 @@ _Z = np.array([0.0, 0.0, 1.0])
 def _unit(v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=float)[:2]
     return v / np.linalg.norm(v)
-
-
-def _base_pose(odom) -> np.ndarray:
-    """T_world_base (4x4) from odometry."""
-    T = np.eye(4)
-    c, s = math.cos(odom.yaw), math.sin(odom.yaw)
-    T[:2, :2] = [[c, -s], [s, c]]
-    T[:2, 3] = odom.xy
-    return T
 
 
 class CarryHand:
@@ -212,7 +206,7 @@ class HoldDoor:
         return self.T, False
 
 
-class PassThrough(RobotBehaviour):
+class PassThrough(PullFaceHold, RobotBehaviour):
     """Drive through the doorway of the door just opened (module docstring)."""
 
     INPUT_PORTS = {
@@ -226,7 +220,8 @@ class PassThrough(RobotBehaviour):
         "max_hand_error": parameter(float, 0.05, "fail when the hand is this far from its hold (m)"),
         "hold": parameter(bool, False, "push door: hold the leaf open while the base passes even when it stays "
                                        "open by itself (else one that stays is let go and passed with nothing held)"),
-        "timeout": parameter(float, 90.0, "give up after this long (s of robot time; a pull door let go takes some 40-50 s)"),
+        "timeout": parameter(float, 150.0, "give up after this long (s of robot time; a pull door let go takes some "
+                                           "40-50 s, one held from its doorway face some 70-90 s)"),
     }
     OUTPUT_PORTS: dict = {}
 
@@ -254,7 +249,9 @@ class PassThrough(RobotBehaviour):
     MIN_ROOM = 0.02  # m beside the robot on either side in the gap, at least
     HOME_S = 8.0  # s the arm is given to fold
     ENTRY_MARGIN = 0.1  # m: the base turns onto the doorway's line this far outside the leaf's swing
-    _ON_ODOMETRY = frozenset({"holding", "backing", "tucking", "driving"})  # the phases whose step takes odometry
+    # the phases whose step takes odometry
+    _ON_ODOMETRY = frozenset({"holding", "backing", "tucking", "driving", "shifting", "nearing", "backing_off",
+                              "passing"})
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name=name, **kwargs)
@@ -324,6 +321,7 @@ class PassThrough(RobotBehaviour):
         # leaf stands on the robot's side, the hand on the lever of its outer face; a push
         # door's on the far side, the hand on the lever of its doorway face.
         self._feel = []
+        self._face = False  # a pull door held from its doorway face (PullFaceHold)
         self._phase = "feeling"
         self._t_phase = self.robot.time
 
@@ -456,8 +454,8 @@ class PassThrough(RobotBehaviour):
         if pull > self.FEEL_N and not outside:
             self.robot.command_hand(self._T_feel)  # back to where the opening left it
             return self._fail(f"the leaf pulls the hand {pull:.0f} N towards closing (a closer), and the base stands "
-                              f"in its swing: passing a pull door that swings shut needs it held from its doorway "
-                              f"face, which is not implemented; the door is held open")
+                              f"in its swing: it cannot be let go and held from its doorway face from here; the "
+                              f"door is held open")
         # As a push door's: the lever turned back up before letting go (let go pressed, it
         # sprang up and knocked a 0.81 m leaf from 93 to 88.5 deg, which then crept on into
         # the base's way: open_and_pass seed 91, episode 24).
@@ -552,6 +550,9 @@ class PassThrough(RobotBehaviour):
             return Status.RUNNING
         if result.status == skills.FAILURE:
             return self._fail(f"could not let go of the handle: {result.message}")
+        if self._face:
+            self._start_settling()
+            return Status.RUNNING
         self._T_watch = self.robot.hand_pose()
         self._watch: list[tuple[float, float]] = []
         self._t_watch = self.robot.time
@@ -573,6 +574,9 @@ class PassThrough(RobotBehaviour):
             # the doorways tried): the leaf had swung out of the patch while the hand let go. A
             # pull leaf with a low-damped closer slammed shut in 1.5 s meanwhile, the patch then
             # saw the far wall, and without this check the base drove into the closed door.
+            if not self.push and self._base_outside_swing():
+                return self._catch_from_face(f"the wrist camera sees {d:.2f} m beyond the hand where its face "
+                                             f"stood {self.WATCH_BACKOFF:.1f} m off")
             where = "swings shut" if not self.push else "moves away"
             return self._fail(f"the leaf {where} when let go: the wrist camera sees {d:.2f} m beyond the hand "
                               f"where its face stood {self.WATCH_BACKOFF:.1f} m off")
@@ -591,10 +595,13 @@ class PassThrough(RobotBehaviour):
                     self._move.start(self.robot)
                     self._phase = "retaking"
                     return Status.RUNNING
-                # A closer swings it shut; the hand is on the wrong face to stop it.
+                # A closer swings it shut; the hand is on the wrong face to stop it: it is let
+                # come to rest and caught from its doorway face (PullFaceHold).
+                if self._base_outside_swing():
+                    return self._catch_from_face(f"{moved * 100:.0f} cm away from the hand in "
+                                                 f"{self.robot.time - t0:.1f} s")
                 return self._fail(f"the leaf swings shut when let go ({moved * 100:.0f} cm away from the hand in "
-                                  f"{self.robot.time - t0:.1f} s): holding a pull door open from its doorway face "
-                                  f"is not implemented")
+                                  f"{self.robot.time - t0:.1f} s), and the base stands in its swing")
         if self.robot.time - t0 < self.WATCH_S:
             return Status.RUNNING
         if len(self._watch) < 3:

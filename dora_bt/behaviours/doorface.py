@@ -53,6 +53,7 @@ from ..control import WrenchConditioner
 from ..navigation import PathFollower
 from ..perception.ajar import leaf_about_hinge
 from .. import skills
+from ..skills.pushing import _bearing, _leaf_axes
 from ..skills.skill import GRIPPER_OPEN, ForceLaw
 from .base import Status
 
@@ -71,15 +72,15 @@ class LeafFrame:
 
     def e(self, a: float) -> np.ndarray:
         """Unit, along the leaf ``a`` rad open, from the hinge."""
-        return math.cos(a) * self.latch + math.sin(a) * self.n_open
+        return _leaf_axes(self.latch, self.n_open, a)[0]
 
     def n(self, a: float) -> np.ndarray:
         """Unit, the leaf's normal the way it opens (out of its outer face)."""
-        return -math.sin(a) * self.latch + math.cos(a) * self.n_open
+        return _leaf_axes(self.latch, self.n_open, a)[1]
 
     def bearing(self, p) -> float:
-        r = np.asarray(p, dtype=float)[:2] - self.h
-        return math.atan2(float(r @ self.n_open), float(r @ self.latch))
+        """How ``p`` bears from the hinge (rad), from the closed leaf the way it opens."""
+        return _bearing(self.h, self.latch, self.n_open, p)
 
     def radius(self, p) -> float:
         return float(np.linalg.norm(np.asarray(p, dtype=float)[:2] - self.h))
@@ -495,10 +496,7 @@ class PullFaceHold:
         # base comes near it: at home, its fingers reached ahead of the base and met the leaf.
         from .doorway import CarryHand
 
-        T = np.eye(4)
-        T[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-        T[:3, 3] = self.TUCK_HAND
-        self._carry = CarryHand(self.robot, T)
+        self._carry = CarryHand(self.robot, self._tucked_hand())
         self.robot.run_hand_controller(self._carry)
         s_entry = min(self._s(odom.xy), -(self.width + self.robot.dims.base_radius + self.ENTRY_MARGIN))
         self._follower = PathFollower(np.array([odom.xy, self.line_point + self.u * s_entry]), goal_yaw=self._heading,

@@ -677,12 +677,17 @@ class PassThrough(PullFaceHold, RobotBehaviour):
         # (home's hand, raised): the links fold over the base's top. At home the upper arm
         # and forearm stood up to 15 cm beside the base (its boxes), and swung a 0.75 m
         # leaf shut onto it.
+        self._carry.T_base_hand = self._tucked_hand()
+        self._t_home = self.robot.time
+        self._phase = "tucking"
+
+    def _tucked_hand(self) -> np.ndarray:
+        """T_base_hand (4x4) with the arm folded over the base (``TUCK_HAND``): approach
+        forward, the fingers' axis down."""
         T = np.eye(4)
         T[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
         T[:3, 3] = self.TUCK_HAND
-        self._carry.T_base_hand = T
-        self._t_home = self.robot.time
-        self._phase = "tucking"
+        return T
 
     def _robot_extent(self, odom) -> tuple[float, float]:
         """(right, left): the base's and the arm's extent (m) to either side of the base's

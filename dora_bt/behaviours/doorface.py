@@ -172,7 +172,8 @@ class FaceLaw(ForceLaw):
     trips (:attr:`tripped`, a reason; the hand then holds where it is, rigidly) over
     ``force_limit`` for 30 ms, on an arm link pressed (:meth:`ForceLaw.arm_held`), on a seek
     or push that makes no degree of progress in ``STALL_S``, on a push that falls back
-    ``BACK_DEG``, or on a seek past ``lost_angle``.
+    ``BACK_DEG``, on a seek past ``lost_angle``, or (following) on an arm joint turning faster
+    than ``SWING`` (:meth:`_swing`).
     """
 
     avoid_collisions = True  # the arm-only IK keeps the arm's links off the leaf (not the fingers)
@@ -191,7 +192,7 @@ class FaceLaw(ForceLaw):
                  seek_speed: float = 0.03, push_speed: float = 0.06, follow_rate: float = 0.1,
                  free_rate: float = 0.03,
                  give_gain: float = 0.003, radial_speed: float = 0.03, max_lead: float = 0.02,
-                 pitch: float = 0.0, yaw: float = 0.0):
+                 pitch: float = 0.0, yaw: float = 0.0, unwind: tuple[float, float, float] | None = None):
         self.robot, self.leaf = robot, leaf
         self.p0 = np.asarray(T_start, dtype=float)[:3, 3].copy()
         self.R0 = np.asarray(T_start, dtype=float)[:3, :3].copy()
@@ -208,7 +209,7 @@ class FaceLaw(ForceLaw):
         self.a_floor = -math.inf  # rad: the give goes no lower (the behaviour sets it)
         self._pressed_at: float | None = None
         self.max_lead, self.pitch, self.yaw = max_lead, pitch, yaw
-        self.unwind_from, self.unwind_to = math.radians(45.0), None  # rad (yaw_at)
+        self.unwind = unwind  # rad: (from, to, until) of yaw_at
         self.force = WrenchConditioner(10, step_threshold=2.0 * force_limit)
         self.mode = "tare"
         self.ticks = 0
@@ -223,6 +224,7 @@ class FaceLaw(ForceLaw):
         self.touched_at: float | None = None  # the leaf's angle (rad) when the fingers met it
         self._T_hold: np.ndarray | None = None
         self._progress: tuple[float, float] | None = None  # (t, angle) of the last degree of progress
+        self._top = -math.inf  # rad: the widest the push has read the leaf
         self.T_goal: np.ndarray | None = None  # the set-point returned last
 
     def angle_of(self, p) -> float:
@@ -231,13 +233,15 @@ class FaceLaw(ForceLaw):
         return self.leaf.bearing(p) + math.atan2(self.face_offset, max(self.leaf.radius(p), 0.1))
 
     def yaw_at(self, a: float) -> float:
-        """The approach's turn towards the hinge (rad) with the leaf ``a`` rad open: ``yaw``
-        up to ``unwind_from``, less towards ``unwind_to`` at ``hold_angle`` (the leaf's edge,
-        opening, came onto the forearm that reached round it, and the push stalled at 60 deg)."""
-        if self.unwind_to is None or a <= self.unwind_from:
+        """The approach's turn towards the hinge (rad) with the leaf ``a`` rad open: ``yaw``,
+        or with ``unwind = (start, to, until)``, ``yaw`` up to ``start`` and from there
+        linearly to ``to`` at ``until`` (the leaf's edge, opening, came onto the forearm that
+        reached round it, and the push stalled at 60 deg)."""
+        if self.unwind is None or a <= self.unwind[0]:
             return self.yaw
-        s = min(1.0, (a - self.unwind_from) / max(math.radians(95.0) - self.unwind_from, 1e-3))
-        return self.yaw + s * (self.unwind_to - self.yaw)
+        start, to, until = self.unwind
+        s = min(1.0, (a - start) / max(until - start, 1e-3))
+        return self.yaw + s * (to - self.yaw)
 
     def setpoint(self, a: float, r: float) -> np.ndarray:
         T = np.eye(4)
@@ -250,6 +254,10 @@ class FaceLaw(ForceLaw):
         """From ``hold``: push the leaf on to ``hold_angle``."""
         self.hold_angle, self.mode, self._progress = float(hold_angle), "push", (t, self.angle)
         self._top = self.angle
+
+    def follow(self) -> None:
+        """From ``hold``: follow :attr:`a_goal` (and :attr:`r_goal`) from now on."""
+        self.mode = "follow"
 
     def _follow(self, t: float, dt: float) -> None:
         goal = min(self.a_goal, self.hold_angle)
@@ -441,7 +449,8 @@ class PullFaceHold:
     # deg the hand's approach points down from the leaf's normal: level, the wrist stood
     # beyond the hand, and behind a 0.72 m leaf at 58 deg the arm ran out of reach
     PITCH_DEG = 45.0
-    UNWIND_TO_DEG = 20.0  # deg: the approach's turn as the leaf reaches HOLD_DEG (FaceLaw.yaw_at)
+    UNWIND_FROM_DEG = 45.0  # deg: from this leaf angle the approach's turn unwinds (FaceLaw.yaw_at)
+    UNWIND_TO_DEG = 20.0  # deg: its turn as the leaf reaches HOLD_DEG
     YAW_DEG = 65.0  # deg the approach turns from the leaf's normal towards the hinge (face_approach)
 
     # -- 1. settling (after PassThrough's unpressing and releasing) -------------------------
@@ -642,9 +651,9 @@ class PullFaceHold:
         self._law = FaceLaw(self.robot, self._leaf, self.robot.hand_pose_commanded(), a_start=self._a_pc,
                             r=self._r_push, face_offset=self._face_offset, hold_angle=self._a_mid,
                             lost_angle=self._a_seen + math.radians(10.0), force_limit=self.force_limit,
-                            pitch=math.radians(self.PITCH_DEG), yaw=math.radians(self.YAW_DEG))
-        if self.UNWIND_TO_DEG is not None:
-            self._law.unwind_to = math.radians(self.UNWIND_TO_DEG)
+                            pitch=math.radians(self.PITCH_DEG), yaw=math.radians(self.YAW_DEG),
+                            unwind=(math.radians(self.UNWIND_FROM_DEG), math.radians(self.UNWIND_TO_DEG),
+                                    math.radians(self.HOLD_DEG)))
         self.robot.run_hand_controller(self._law)
         self._phase = "catching"
         return Status.RUNNING
@@ -668,7 +677,7 @@ class PullFaceHold:
         self.event(f"holding the leaf open from its doorway face at {math.degrees(law.angle):.0f} deg "
                    f"(met at {math.degrees(law.touched_at or law.angle):.0f} deg): driving through the doorway, "
                    f"the leaf lowered behind the base")
-        law.mode = "follow"
+        law.follow()
         odom = self.robot.odometry()
         # Onto the doorway's line outside the leaf's swing (the opening left the base in line
         # with the open leaf), and along it through the doorway.
